@@ -1,0 +1,316 @@
+"""Reference frames: GCRF ↔ ITRF (IAU 2006/2000A, CIO based), TEME, geodetic, LVLH.
+
+Conventions (see DESIGN.md): ``gcrf`` is the inertial frame of every propagator output;
+``itrf`` is Earth-fixed; ``teme`` is SGP4's true-equator, mean-equinox frame; ``lvlh`` has
+z to nadir, y to minus the orbit normal and x completing (≈ along the velocity).
+A matrix ``M = gcrf_to_itrf(jd)`` maps column vectors: ``r_itrf = M @ r_gcrf``.
+
+Without Earth-orientation data, UT1 = UTC and the pole is at the CIP (``dut1 = xp = yp = 0``);
+that costs up to ~0.9 s of Earth rotation (≈ 400 m at the equator) and ~0.3" of polar
+motion (≈ 10 m at the surface). Supply IERS values for better.
+
+The precession-nutation part (CIP X, Y and the CIO locator s) changes slowly. For many
+instants it is evaluated with ERFA on a 3-hour grid and interpolated by a cubic spline;
+the interpolation error is below 1e-10 rad (sub-millimetre at LEO radii), checked in the
+tests against the direct ERFA product ``c2t06a``.
+
+References
+----------
+Petit, G. & Luzum, B. (eds.), *IERS Conventions (2010)*, IERS TN 36, ch. 5.
+Vallado, D. A., *Fundamentals of Astrodynamics and Applications*, 4th ed., 2013, §3.7.
+Vallado, Crawford, Hujsak & Kelso, "Revisiting Spacetrack Report #3", AIAA 2006-6753.
+"""
+
+from __future__ import annotations
+
+import erfa
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from environment._checks import as_vectors, check_jd
+from environment.constants import (
+    EARTH_ROTATION_RATE,
+    SECONDS_PER_DAY,
+    TT_MINUS_TAI,
+    WGS84_A,
+    WGS84_F,
+)
+from environment.time import _split
+
+__all__ = [
+    "gcrf_to_itrf",
+    "gcrf_to_itrf_rate",
+    "gcrf_to_itrf_state",
+    "itrf_to_gcrf",
+    "teme_to_gcrf",
+    "gcrf_to_teme",
+    "teme_to_itrf",
+    "itrf_to_geodetic",
+    "geodetic_to_itrf",
+    "lvlh_to_gcrf",
+]
+
+_GRID_STEP_DAYS = 0.125
+_DIRECT_LIMIT = 64
+_ARCSEC = np.pi / (180.0 * 3600.0)
+
+
+def _tt_ut1(jd_utc, dut1):
+    """Two-part TT and UT1 Julian dates from UTC ones."""
+    jd = check_jd(jd_utc)
+    u1, u2 = _split(jd)
+    a1, a2 = erfa.utctai(u1, u2)
+    tt = (a1, a2 + TT_MINUS_TAI / SECONDS_PER_DAY)
+    ut1 = (u1, u2 + np.asarray(dut1, dtype=float) / SECONDS_PER_DAY)
+    return jd, tt, ut1
+
+
+def _cip_xys(tt1, tt2):
+    """CIP X, Y and CIO locator s (IAU 2006/2000A) at TT instants, interpolated when many."""
+    tt1 = np.atleast_1d(tt1)
+    tt2 = np.atleast_1d(tt2)
+    ref = tt1.flat[0]
+    days = (tt1 - ref) + tt2
+    if days.size <= _DIRECT_LIMIT:
+        return erfa.xys06a(tt1, tt2)
+    lo, hi = days.min(), days.max()
+    n = max(int(np.ceil((hi - lo) / _GRID_STEP_DAYS)), 1) + 1
+    if n >= days.size:
+        return erfa.xys06a(tt1, tt2)
+    grid = lo + _GRID_STEP_DAYS * np.arange(-1, n + 2)
+    x, y, s = erfa.xys06a(np.full(grid.shape, ref), grid)
+    out = CubicSpline(grid, np.stack([x, y, s], axis=-1), axis=0)(days)
+    return out[..., 0], out[..., 1], out[..., 2]
+
+
+def _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp):
+    """Return (C, era, W): GCRF→CIRS matrix, Earth rotation angle, TIRS→ITRF matrix."""
+    jd, tt, ut1 = _tt_ut1(jd_utc, dut1)
+    shape = np.shape(jd)
+    x, y, s = _cip_xys(*tt)
+    c = erfa.c2ixys(x, y, s)
+    era = erfa.era00(np.atleast_1d(ut1[0]), np.atleast_1d(ut1[1]))
+    sp = erfa.sp00(np.atleast_1d(tt[0]), np.atleast_1d(tt[1]))
+    w = erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, sp)
+    w = np.broadcast_to(w, c.shape)
+    return c.reshape(shape + (3, 3)), era.reshape(shape), w.reshape(shape + (3, 3))
+
+
+def _rot3(angle) -> np.ndarray:
+    """Frame rotation about z by ``angle`` (rad): matrices (..., 3, 3), passive convention."""
+    c, s = np.cos(angle), np.sin(angle)
+    m = np.zeros(np.shape(angle) + (3, 3))
+    m[..., 0, 0] = c
+    m[..., 0, 1] = s
+    m[..., 1, 0] = -s
+    m[..., 1, 1] = c
+    m[..., 2, 2] = 1.0
+    return m
+
+
+def gcrf_to_itrf(jd_utc, dut1=0.0, xp=0.0, yp=0.0) -> np.ndarray:
+    """Rotation matrices from GCRF to ITRF (IAU 2006/2000A, CIO based).
+
+    Parameters
+    ----------
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC, within 1900–2100.
+    dut1 : float or array_like
+        UT1 − UTC, seconds (IERS Bulletin A).
+    xp, yp : float or array_like
+        Polar motion, arcseconds.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+        ``M`` with ``r_itrf = M @ r_gcrf``.
+    """
+    c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
+    return w @ _rot3(era) @ c
+
+
+def gcrf_to_itrf_rate(jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0) -> np.ndarray:
+    """Time derivative dM/dt (1/s) of :func:`gcrf_to_itrf`, from the Earth's rotation.
+
+    The slow precession-nutation and polar-motion rates (< 1e-11 rad/s) are neglected.
+    ``lod`` is the excess length of day in seconds (IERS), which scales the rotation rate.
+    """
+    c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
+    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    cr, sr = np.cos(era), np.sin(era)
+    d = np.zeros(np.shape(era) + (3, 3))
+    d[..., 0, 0] = -sr
+    d[..., 0, 1] = cr
+    d[..., 1, 0] = -cr
+    d[..., 1, 1] = -sr
+    return w @ (np.asarray(omega)[..., None, None] * d) @ c
+
+
+def _apply(m, v):
+    return np.einsum("...ij,...j->...i", m, v)
+
+
+def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
+    """Position and velocity from GCRF to ITRF (m, m/s), the velocity relative to the Earth.
+
+    Returns
+    -------
+    r_itrf, v_itrf : numpy.ndarray, shape like the inputs
+    """
+    r = as_vectors(r_gcrf, "r_gcrf")
+    v = as_vectors(v_gcrf, "v_gcrf")
+    m = gcrf_to_itrf(jd_utc, dut1, xp, yp)
+    md = gcrf_to_itrf_rate(jd_utc, dut1, xp, yp, lod)
+    return _apply(m, r), _apply(m, v) + _apply(md, r)
+
+
+def itrf_to_gcrf(r_itrf, v_itrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
+    """Position and Earth-relative velocity from ITRF to GCRF (m, m/s).
+
+    Returns
+    -------
+    r_gcrf, v_gcrf : numpy.ndarray, shape like the inputs
+    """
+    r = as_vectors(r_itrf, "r_itrf")
+    v = as_vectors(v_itrf, "v_itrf")
+    m = gcrf_to_itrf(jd_utc, dut1, xp, yp)
+    md = gcrf_to_itrf_rate(jd_utc, dut1, xp, yp, lod)
+    mt = np.swapaxes(m, -1, -2)
+    rg = _apply(mt, r)
+    return rg, _apply(mt, v - _apply(md, rg))
+
+
+def _teme_to_pef(jd_utc, dut1):
+    """Rotation TEME → PEF by the IAU-82 GMST (Vallado et al. 2006, eq. 1)."""
+    jd, _, ut1 = _tt_ut1(jd_utc, dut1)
+    return _rot3(erfa.gmst82(*ut1))
+
+
+def teme_to_itrf(r_teme, v_teme, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
+    """TEME (SGP4's frame) to ITRF, position and Earth-relative velocity (m, m/s).
+
+    TEME → PEF by the IAU-82 GMST, PEF → ITRF by polar motion (Vallado et al. 2006).
+    """
+    r = as_vectors(r_teme, "r_teme")
+    v = as_vectors(v_teme, "v_teme")
+    g = _teme_to_pef(jd_utc, dut1)
+    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    r_pef = _apply(g, r)
+    v_pef = _apply(g, v) - np.cross(np.array([0.0, 0.0, 1.0]) * np.asarray(omega)[..., None], r_pef)
+    w = erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, 0.0)
+    w = np.broadcast_to(w, g.shape)
+    return _apply(w, r_pef), _apply(w, v_pef)
+
+
+def teme_to_gcrf(r_teme, v_teme, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
+    """TEME (SGP4's frame) to GCRF, through ITRF (m, m/s).
+
+    Parameters
+    ----------
+    r_teme, v_teme : array_like, shape (3,) or (N, 3)
+        Position (m) and velocity (m/s) in TEME.
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC.
+    dut1, xp, yp, lod : float or array_like
+        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
+
+    Returns
+    -------
+    r_gcrf, v_gcrf : numpy.ndarray
+    """
+    r, v = teme_to_itrf(r_teme, v_teme, jd_utc, dut1, xp, yp, lod)
+    return itrf_to_gcrf(r, v, jd_utc, dut1, xp, yp, lod)
+
+
+def gcrf_to_teme(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
+    """GCRF to TEME (m, m/s), the inverse of :func:`teme_to_gcrf`."""
+    r_i, v_i = gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1, xp, yp, lod)
+    g = _teme_to_pef(jd_utc, dut1)
+    w = erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, 0.0)
+    w = np.broadcast_to(w, g.shape)
+    wt = np.swapaxes(w, -1, -2)
+    r_pef, v_pef = _apply(wt, r_i), _apply(wt, v_i)
+    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    v_pef = v_pef + np.cross(np.array([0.0, 0.0, 1.0]) * np.asarray(omega)[..., None], r_pef)
+    gt = np.swapaxes(g, -1, -2)
+    return _apply(gt, r_pef), _apply(gt, v_pef)
+
+
+def itrf_to_geodetic(r_itrf):
+    """Geodetic latitude, longitude and height on the WGS-84 ellipsoid from ITRF positions.
+
+    Exact closed-form solution (ERFA ``gc2gde``, Fukushima 2006): valid at the poles, at the
+    centre's neighbourhood excluded, and at any LEO altitude; round trip with
+    :func:`geodetic_to_itrf` is below 1 mm.
+
+    Parameters
+    ----------
+    r_itrf : array_like, shape (3,) or (N, 3)
+        Positions, m, ITRF.
+
+    Returns
+    -------
+    lat, lon, h : numpy.ndarray, shape (N,)
+        Geodetic latitude (rad, [-π/2, π/2]), east longitude (rad, (-π, π]), height above the
+        ellipsoid (m).
+    """
+    r = as_vectors(r_itrf, "r_itrf")
+    norm = np.linalg.norm(r, axis=-1)
+    if np.any(norm < 1.0e5):
+        raise ValueError(
+            f"r_itrf: a position {float(norm.min()):.1f} m from the Earth's centre has no "
+            "geodetic coordinates"
+        )
+    lon, lat, h = erfa.gc2gde(WGS84_A, WGS84_F, r)
+    return lat, lon, h
+
+
+def geodetic_to_itrf(lat, lon, h):
+    """ITRF positions (m) from WGS-84 geodetic latitude (rad), east longitude (rad), height (m).
+
+    Raises
+    ------
+    ValueError
+        If a latitude lies outside [-π/2, π/2] (the message gives it in degrees).
+    """
+    lat = np.asarray(lat, dtype=float)
+    lon = np.asarray(lon, dtype=float)
+    h = np.asarray(h, dtype=float)
+    bad = ~(np.abs(lat) <= np.pi / 2 + 1e-12)
+    if np.any(bad):
+        v = np.atleast_1d(lat)[np.atleast_1d(bad)][0]
+        raise ValueError(f"latitude {np.degrees(v)!r} deg is outside [-90, 90] deg")
+    lat = np.clip(lat, -np.pi / 2, np.pi / 2)
+    lat, lon, h = np.broadcast_arrays(lat, lon, h)
+    return erfa.gd2gce(WGS84_A, WGS84_F, lon, lat, h)
+
+
+def lvlh_to_gcrf(r_gcrf, v_gcrf) -> np.ndarray:
+    """Rotation matrices from LVLH to GCRF: z to nadir, y to minus the orbit normal, x = y × z.
+
+    Parameters
+    ----------
+    r_gcrf, v_gcrf : array_like, shape (3,) or (N, 3)
+        Position (m) and velocity (m/s), GCRF.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+        ``M`` with ``v_gcrf = M @ v_lvlh``; its columns are the LVLH axes in GCRF.
+
+    Raises
+    ------
+    ValueError
+        For a zero position or a velocity parallel to the position (no orbit plane).
+    """
+    r = as_vectors(r_gcrf, "r_gcrf")
+    v = as_vectors(v_gcrf, "v_gcrf")
+    h = np.cross(r, v)
+    rn = np.linalg.norm(r, axis=-1)
+    hn = np.linalg.norm(h, axis=-1)
+    if np.any(hn <= 1e-12 * np.maximum(rn, 1.0) * np.maximum(np.linalg.norm(v, axis=-1), 1.0)):
+        raise ValueError("lvlh_to_gcrf: position and velocity are parallel (or zero); no orbit plane")
+    z = -r / rn[..., None]
+    y = -h / hn[..., None]
+    x = np.cross(y, z)
+    return np.stack([x, y, z], axis=-1)

@@ -1,0 +1,1 @@
+"""Attitude determination: TRIAD and q-method, MEKF, UKF and consistency tools."""

@@ -1,0 +1,65 @@
+"""The ``leosim`` command line.
+
+Every module of this package that defines ``HELP`` (one line), ``add_arguments(parser)`` and
+``run(args) -> int`` is a sub-command named after the module (``env.py`` → ``leosim env``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+from importlib import metadata
+
+
+def _version() -> str:
+    try:
+        return metadata.version("leosim")
+    except metadata.PackageNotFoundError:
+        return "0+unknown"
+
+
+def commands() -> dict[str, object]:
+    """The sub-command modules of this package, by command name, in alphabetical order."""
+    found = {}
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue
+        mod = importlib.import_module(f"{__name__}.{info.name}")
+        if hasattr(mod, "run") and hasattr(mod, "add_arguments"):
+            found[info.name.replace("_", "-")] = mod
+    return found
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``leosim`` with every sub-command."""
+    parser = argparse.ArgumentParser(
+        prog="leosim",
+        description="Space environment and attitude (ADCS) simulation of a small satellite "
+        "in low Earth orbit.",
+    )
+    parser.add_argument("--version", action="version", version=f"leosim {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, mod in commands().items():
+        p = sub.add_parser(name, help=mod.HELP, description=mod.__doc__)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``leosim`` console script; returns the process exit status.
+
+    User errors (``ValueError``, ``FileNotFoundError``) print one line and exit with 2.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        return int(args._run(args) or 0)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"leosim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
