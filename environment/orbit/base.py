@@ -1,0 +1,112 @@
+"""The one interface of every orbit propagator.
+
+A propagator has an ``epoch`` (:class:`environment.time.Epoch`) and a ``native_frame``
+("gcrf" or "teme"). ``propagate(t)`` takes SI seconds since the epoch (scalar or any array,
+any order, negative allowed) and returns ``(r, v)`` in metres and m/s, of shape
+``t.shape + (3,)``, in GCRF unless ``frame`` says otherwise. A propagator never returns NaN:
+a decayed satellite raises :class:`DecayError` naming the time.
+
+Earth orientation: without data, UT1 = UTC and zero polar motion (see environment.frames);
+pass ``eop=EarthOrientation(dut1, xp, yp, lod)`` to a propagator for better.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from environment import frames
+from environment.time import Epoch
+
+__all__ = ["DecayError", "EarthOrientation", "Propagator"]
+
+FRAMES = ("gcrf", "teme", "itrf")
+
+
+class DecayError(ValueError):
+    """The satellite decayed (or the theory broke down) at ``time`` seconds since the epoch."""
+
+    def __init__(self, message: str, time: float | None = None):
+        super().__init__(message)
+        self.time = time
+
+
+@dataclass(frozen=True)
+class EarthOrientation:
+    """Earth-orientation parameters held constant over a propagation (IERS Bulletin A).
+
+    dut1: UT1 − UTC (s); xp, yp: polar motion (arcsec); lod: excess length of day (s).
+    """
+
+    dut1: float = 0.0
+    xp: float = 0.0
+    yp: float = 0.0
+    lod: float = 0.0
+
+    def args(self) -> tuple[float, float, float, float]:
+        return self.dut1, self.xp, self.yp, self.lod
+
+
+class Propagator(ABC):
+    """Base class: subclasses implement :meth:`_propagate_native` in ``native_frame``."""
+
+    native_frame: str = "gcrf"
+
+    def __init__(self, epoch, eop: EarthOrientation | None = None):
+        self.epoch = Epoch(epoch)
+        self.eop = eop or EarthOrientation()
+
+    @abstractmethod
+    def _propagate_native(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Position (N,3) m and velocity (N,3) m/s in ``native_frame`` at 1-D times ``t`` (s)."""
+
+    def propagate(self, t, frame: str = "gcrf") -> tuple[np.ndarray, np.ndarray]:
+        """Position and velocity at ``t`` seconds since the epoch.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Seconds since ``self.epoch`` (SI), any shape and order.
+        frame : {"gcrf", "teme", "itrf"}
+            Output frame. ITRF velocities are relative to the rotating Earth.
+
+        Returns
+        -------
+        r, v : numpy.ndarray, shape ``np.shape(t) + (3,)``
+            Position (m) and velocity (m/s).
+
+        Raises
+        ------
+        DecayError
+            If the satellite has decayed at one of the times (the message names it).
+        ValueError
+            For an unknown frame or non-finite times.
+        """
+        if frame not in FRAMES:
+            raise ValueError(f"frame={frame!r}: expected one of {FRAMES}")
+        t_arr = np.asarray(t, dtype=float)
+        flat = t_arr.reshape(-1)
+        if not np.all(np.isfinite(flat)):
+            raise ValueError("propagate: times must be finite seconds since the epoch")
+        r, v = self._propagate_native(flat)
+        bad = ~(np.isfinite(r).all(axis=-1) & np.isfinite(v).all(axis=-1))
+        if np.any(bad):
+            t_bad = float(flat[bad][0])
+            raise DecayError(f"{type(self).__name__}: no valid state at t={t_bad!r} s", t_bad)
+        if frame != self.native_frame:
+            r, v = self._convert(r, v, flat, frame)
+        shape = t_arr.shape + (3,)
+        return r.reshape(shape), v.reshape(shape)
+
+    def _convert(self, r, v, t, frame):
+        jd = self.epoch.jd_utc(t)
+        eop = self.eop.args()
+        if self.native_frame == "teme":
+            r, v = frames.teme_to_gcrf(r, v, jd, *eop)
+        if frame == "gcrf":
+            return r, v
+        if frame == "teme":
+            return frames.gcrf_to_teme(r, v, jd, *eop)
+        return frames.gcrf_to_itrf_state(r, v, jd, *eop)
