@@ -1,0 +1,241 @@
+"""The environment sample: every environment quantity the attitude loop needs, in one batch.
+
+:func:`environment_sample` takes a trajectory (times, GCRF positions and velocities) and an
+:class:`EnvironmentConfig` and evaluates the Sun and Moon ephemerides, the eclipse, the
+geomagnetic field and the atmospheric density at all instants at once (numpy, no Python loop
+over instants). :meth:`EnvironmentSample.as_vector` packs it into the environment input of
+the CasADi spacecraft model (``symbolic.environment_vector``). Earth albedo is costly and
+depends on the attitude (through the surface normals), so it is a separate call,
+:func:`albedo_irradiance`, made at the rate of the sensors that need it.
+
+Frames and units: GCRF, SI (m, m/s, T, kg/m³); times in s since ``epoch`` (UTC).
+
+References
+----------
+.. [1] O. Montenbruck, E. Gill, *Satellite Orbits*, Springer, 2000, ch. 3 (the environment
+   models and the co-rotating atmosphere).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from environment._checks import as_vectors
+from environment.time import Epoch
+
+__all__ = ["EnvironmentConfig", "EnvironmentSample", "environment_sample", "albedo_irradiance",
+           "ATMOSPHERES", "ECLIPSE_MODELS"]
+
+ATMOSPHERES = ("exponential", "harris-priester", "nrlmsis", "none")
+ECLIPSE_MODELS = ("conical", "cylindrical")
+
+
+@dataclass(frozen=True)
+class EnvironmentConfig:
+    """Which environment models to evaluate.
+
+    Attributes
+    ----------
+    igrf_degree : int
+        Degree of the IGRF-14 synthesis, 1-13.
+    atmosphere : {"exponential", "harris-priester", "nrlmsis", "none"}
+        Density model ("none": ρ = 0).
+    albedo : bool
+        Compute Earth albedo for the sensors that use it.
+    albedo_reflectivity : str or float
+        "toms" (default map), "ceres", or a uniform reflectivity in [0, 1].
+    albedo_resolution : float
+        Cell size of the albedo grid, degrees (coarser grids average the map).
+    eclipse : {"conical", "cylindrical"}
+        Shadow model.
+    f107, f107a, ap : float
+        Solar flux (sfu) and geomagnetic index for Harris-Priester / NRLMSIS.
+    """
+
+    igrf_degree: int = 13
+    atmosphere: str = "harris-priester"
+    albedo: bool = True
+    albedo_reflectivity: str | float = "toms"
+    albedo_resolution: float = 5.0
+    eclipse: str = "conical"
+    f107: float = 150.0
+    f107a: float = 150.0
+    ap: float = 4.0
+
+    def __post_init__(self):
+        if not (isinstance(self.igrf_degree, int) and 1 <= self.igrf_degree <= 13):
+            raise ValueError(f"igrf_degree: expected an integer 1..13, got {self.igrf_degree!r}")
+        if self.atmosphere not in ATMOSPHERES:
+            raise ValueError(f"atmosphere: expected one of {ATMOSPHERES}, got {self.atmosphere!r}")
+        if self.eclipse not in ECLIPSE_MODELS:
+            raise ValueError(f"eclipse: expected one of {ECLIPSE_MODELS}, got {self.eclipse!r}")
+        refl = self.albedo_reflectivity
+        if isinstance(refl, str):
+            if refl not in ("toms", "ceres"):
+                raise ValueError(f"albedo_reflectivity: expected 'toms', 'ceres' or a number, got {refl!r}")
+        elif not 0.0 <= float(refl) <= 1.0:
+            raise ValueError(f"albedo_reflectivity: a uniform value must be in [0, 1], got {refl!r}")
+        if not self.albedo_resolution > 0:
+            raise ValueError(f"albedo_resolution: must be positive degrees, got {self.albedo_resolution!r}")
+
+
+@dataclass
+class EnvironmentSample:
+    """The environment at N instants (named arrays, GCRF, SI).
+
+    Attributes
+    ----------
+    t : (N,) s since the epoch
+    jd_utc : (N,) Julian date, UTC
+    r : (N, 3) m, spacecraft position
+    v : (N, 3) m/s, inertial velocity
+    v_rel : (N, 3) m/s, velocity relative to the co-rotating atmosphere
+    b_gcrf : (N, 3) T, geomagnetic field
+    sun_gcrf : (N, 3) unit vector spacecraft → Sun
+    sun_distance : (N,) m, spacecraft–Sun distance
+    nu : (N,) illumination fraction, 0 (umbra) … 1 (full Sun)
+    rho : (N,) kg/m³, atmospheric density
+    moon_gcrf : (N, 3) unit vector spacecraft → Moon
+    r_sun : (N, 3) m, geocentric Sun position
+    """
+
+    t: np.ndarray
+    jd_utc: np.ndarray
+    r: np.ndarray
+    v: np.ndarray
+    v_rel: np.ndarray
+    b_gcrf: np.ndarray
+    sun_gcrf: np.ndarray
+    sun_distance: np.ndarray
+    nu: np.ndarray
+    rho: np.ndarray
+    moon_gcrf: np.ndarray
+    r_sun: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def __getitem__(self, index) -> EnvironmentSample:
+        """The sample at a slice or index array of instants."""
+        return EnvironmentSample(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
+
+    def as_vector(self) -> np.ndarray:
+        """(N, N_ENV) environment input of the CasADi model, in ``ENV_SLOTS`` order."""
+        from symbolic.environment_vector import pack_env
+
+        from environment.constants import AU
+
+        return np.asarray(pack_env(r=self.r, v=self.v_rel, b=self.b_gcrf, s=self.sun_gcrf,
+                                   nu=self.nu, rho=self.rho, sun_distance_au=self.sun_distance / AU))
+
+
+@functools.lru_cache(maxsize=8)
+def _igrf(degree: int):
+    from environment.magnetic import IGRF
+
+    return IGRF(degree)
+
+
+@functools.lru_cache(maxsize=8)
+def _atmosphere(name: str, f107: float, f107a: float, ap: float):
+    from environment import atmosphere as atm
+
+    if name == "exponential":
+        return atm.Exponential()
+    if name == "harris-priester":
+        return atm.HarrisPriester()
+    return atm.NRLMSIS(f107=f107, f107a=f107a, ap=ap)
+
+
+def environment_sample(t, r, v, epoch, config: EnvironmentConfig | None = None) -> EnvironmentSample:
+    """Evaluate the environment along a trajectory, all instants at once.
+
+    Parameters
+    ----------
+    t : (N,) array_like
+        Seconds since ``epoch`` (SI).
+    r, v : (N, 3) array_like
+        Position (m) and inertial velocity (m/s), GCRF.
+    epoch : Epoch or str
+        UTC epoch of ``t``.
+    config : EnvironmentConfig, optional
+        Models to use (defaults: IGRF degree 13, Harris-Priester, conical shadow).
+
+    Returns
+    -------
+    EnvironmentSample
+
+    Raises
+    ------
+    ValueError
+        On shape mismatch, non-finite input, or a position below the Earth's surface.
+    """
+    from environment import eclipse, ephemeris
+    from environment.atmosphere import relative_velocity
+
+    config = config or EnvironmentConfig()
+    epoch = Epoch(epoch)
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    r = np.atleast_2d(as_vectors(r, "r"))
+    v = np.atleast_2d(as_vectors(v, "v"))
+    if t.ndim != 1 or r.shape != (t.size, 3) or v.shape != (t.size, 3):
+        raise ValueError(f"environment_sample: expected t (N,), r and v (N, 3); got {t.shape}, {r.shape}, {v.shape}")
+    jd = epoch.jd_utc(t)
+    r_sun = ephemeris.sun_position(jd)
+    to_sun = r_sun - r
+    sun_distance = np.linalg.norm(to_sun, axis=1)
+    to_moon = ephemeris.moon_position(jd) - r
+    b = _igrf(config.igrf_degree).field_gcrf(r, jd)
+    if config.atmosphere == "none":
+        rho = np.zeros(t.size)
+    else:
+        rho = _atmosphere(config.atmosphere, config.f107, config.f107a, config.ap).density(r, jd)
+    return EnvironmentSample(
+        t=t,
+        jd_utc=jd,
+        r=r,
+        v=v,
+        v_rel=relative_velocity(r, v),
+        b_gcrf=b,
+        sun_gcrf=to_sun / sun_distance[:, None],
+        sun_distance=sun_distance,
+        nu=eclipse.illumination(r, r_sun, model=config.eclipse),
+        rho=np.asarray(rho, dtype=float),
+        moon_gcrf=to_moon / np.linalg.norm(to_moon, axis=1, keepdims=True),
+        r_sun=r_sun,
+    )
+
+
+@functools.lru_cache(maxsize=4)
+def _albedo_model(reflectivity, resolution: float):
+    from environment.albedo import Albedo
+
+    return Albedo(reflectivity=reflectivity, resolution=resolution)
+
+
+def albedo_irradiance(r, r_sun, jd_utc, normals_gcrf, config: EnvironmentConfig) -> np.ndarray:
+    """Earth-albedo irradiance (W/m²) on surfaces of GCRF unit normals ``normals_gcrf``.
+
+    Parameters
+    ----------
+    r, r_sun : (N, 3) m
+        Spacecraft and Sun positions, GCRF.
+    jd_utc : (N,)
+        Julian dates, UTC.
+    normals_gcrf : (N, k, 3)
+        Surface normals at each instant, GCRF.
+    config : EnvironmentConfig
+        Reflectivity map and grid resolution; zeros when ``config.albedo`` is off.
+
+    Returns
+    -------
+    (N, k) W/m²
+    """
+    normals_gcrf = np.asarray(normals_gcrf, dtype=float)
+    if not config.albedo:
+        return np.zeros(normals_gcrf.shape[:-1])
+    model = _albedo_model(config.albedo_reflectivity, config.albedo_resolution)
+    return np.asarray(model.irradiance(r, r_sun, jd_utc, normals_gcrf), dtype=float)

@@ -1,0 +1,265 @@
+"""Reading TOML configuration tables with unit suffixes and errors that name key and file.
+
+A quantity is written under its base name in SI units (``rate``), or under the base name
+with one unit suffix (``rate_deg_s``, ``rate_rpm``); the value is converted to SI once, here.
+Every key a reader does not consume is reported as unknown by :meth:`Table.finish`.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = ["ScenarioError", "Table", "load_toml", "UNITS"]
+
+_DEG = math.pi / 180.0
+
+UNITS: dict[str, dict[str, float]] = {
+    "-": {"": 1.0},
+    "angle": {"": 1.0, "_rad": 1.0, "_deg": _DEG, "_arcsec": _DEG / 3600.0},
+    "rate": {"": 1.0, "_rad_s": 1.0, "_deg_s": _DEG, "_deg_h": _DEG / 3600.0, "_rpm": 2 * math.pi / 60},
+    "length": {"": 1.0, "_m": 1.0, "_km": 1000.0, "_cm": 0.01, "_mm": 1e-3},
+    "velocity": {"": 1.0, "_m_s": 1.0, "_km_s": 1000.0},
+    "time": {"": 1.0, "_s": 1.0, "_ms": 1e-3, "_min": 60.0, "_h": 3600.0, "_day": 86400.0},
+    "frequency": {"": 1.0, "_hz": 1.0},
+    "field": {"": 1.0, "_T": 1.0, "_uT": 1e-6, "_nT": 1e-9},
+    "mass": {"": 1.0, "_kg": 1.0, "_g": 1e-3},
+    "inertia": {"": 1.0, "_kg_m2": 1.0, "_g_cm2": 1e-7},
+    "area": {"": 1.0, "_m2": 1.0, "_cm2": 1e-4},
+    "dipole": {"": 1.0, "_Am2": 1.0, "_mAm2": 1e-3},
+    "torque": {"": 1.0, "_Nm": 1.0, "_mNm": 1e-3, "_uNm": 1e-6},
+    "momentum": {"": 1.0, "_Nms": 1.0, "_mNms": 1e-3},
+    # angle random walk, rad/sqrt(s)
+    "arw": {"": 1.0, "_rad_sqrt_s": 1.0, "_deg_sqrt_h": _DEG / 60.0},
+    # rate random walk, rad/s/sqrt(s)
+    "rrw": {"": 1.0, "_rad_s_sqrt_s": 1.0, "_deg_h_sqrt_h": _DEG / 3600.0 / 60.0},
+    "ppm": {"": 1.0, "_ppm": 1e-6},
+    "viscous": {"": 1.0, "_Nms_rad": 1.0},
+    "coupling": {"": 1.0, "_T_Am2": 1.0, "_nT_Am2": 1e-9},
+}
+"""Accepted key suffixes per dimension and their factor to SI (the bare base name is SI)."""
+
+
+class ScenarioError(ValueError):
+    """A scenario or spacecraft file is wrong; the message names the key path and the file."""
+
+
+_REQUIRED = object()
+
+
+def load_toml(path) -> dict:
+    """Parse a TOML file; a syntax error becomes :class:`ScenarioError` naming the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"scenario file {str(path)!r} does not exist")
+    try:
+        with path.open("rb") as f:
+            return tomllib.load(f)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path.name}: not valid TOML ({exc})") from None
+
+
+class Table:
+    """One TOML table being read: tracks the key path, the file and the consumed keys.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed table.
+    path : str
+        Its dotted key path ("" for the document root).
+    source : str
+        The file name (for messages), e.g. "foo.toml" or "built-in default".
+    """
+
+    def __init__(self, data: dict, path: str = "", source: str = "<dict>"):
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{path or 'document'}: expected a table, got {data!r} (in {source})")
+        self.data = data
+        self.path = path
+        self.source = source
+        self._used: set[str] = set()
+
+    # --- errors ------------------------------------------------------------------------
+    def key(self, name: str) -> str:
+        """The dotted path of ``name`` in this table."""
+        return f"{self.path}.{name}" if self.path else name
+
+    def error(self, name: str, message: str) -> ScenarioError:
+        """A :class:`ScenarioError` for key ``name``: ``'path.name: message (in file)'``."""
+        return ScenarioError(f"{self.key(name)}: {message} (in {self.source})")
+
+    # --- lookup ------------------------------------------------------------------------
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def _find(self, name: str, dim: str):
+        """(key, raw value, factor) of the one spelling of ``name`` present, or None."""
+        found = [(name + suf, fac) for suf, fac in UNITS[dim].items() if name + suf in self.data]
+        if len(found) > 1:
+            raise self.error(name, "given more than once: " + ", ".join(k for k, _ in found))
+        if not found:
+            return None
+        k, fac = found[0]
+        self._used.add(k)
+        return k, self.data[k], fac
+
+    def number(self, name: str, dim: str = "-", default=_REQUIRED, *, min=None, max=None,
+               positive: bool = False, nonneg: bool = False, integer: bool = False) -> float:
+        """A scalar in SI units; ``default`` (already SI) when absent, else required."""
+        hit = self._find(name, dim)
+        if hit is None:
+            if default is _REQUIRED:
+                raise self.error(name, self._required_msg(name, dim))
+            return default
+        k, raw, fac = hit
+        if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+            raise self._err_key(k, f"expected a number, got {raw!r}")
+        if integer:
+            if not isinstance(raw, int):
+                raise self._err_key(k, f"expected an integer, got {raw!r}")
+            value = int(raw)
+        else:
+            value = float(raw) * fac
+        if not math.isfinite(value):
+            raise self._err_key(k, f"expected a finite number, got {raw!r}")
+        self._check_range(k, raw, value, fac, min, max, positive, nonneg)
+        return value
+
+    def _err_key(self, k: str, msg: str) -> ScenarioError:
+        return ScenarioError(f"{self.key(k)}: {msg} (in {self.source})")
+
+    def _check_range(self, k, raw, value, fac, lo, hi, positive, nonneg):
+        if positive and not value > 0:
+            raise self._err_key(k, f"must be positive, got {raw!r}")
+        if nonneg and not value >= 0:
+            raise self._err_key(k, f"must be >= 0, got {raw!r}")
+        if lo is not None and value < lo:
+            raise self._err_key(k, f"must be >= {lo / fac:g}, got {raw!r}")
+        if hi is not None and value > hi:
+            raise self._err_key(k, f"must be <= {hi / fac:g}, got {raw!r}")
+
+    def _required_msg(self, name: str, dim: str) -> str:
+        spell = [name + s for s in UNITS[dim] if s]
+        alt = f" (or one of {', '.join(spell)})" if spell else ""
+        return f"required key missing{alt}"
+
+    def vector(self, name: str, dim: str = "-", n: int | None = 3, default=_REQUIRED, *,
+               positive: bool = False, nonneg: bool = False, unit_norm: bool = False,
+               scalar_ok: bool = False) -> np.ndarray:
+        """A 1-D array of ``n`` numbers in SI (``n=None``: any length >= 1).
+
+        ``scalar_ok``: a single number is broadcast to ``n`` entries.
+        """
+        hit = self._find(name, dim)
+        if hit is None:
+            if default is _REQUIRED:
+                raise self.error(name, self._required_msg(name, dim))
+            return None if default is None else np.array(default, dtype=float)
+        k, raw, fac = hit
+        if scalar_ok and isinstance(raw, (int, float)) and not isinstance(raw, bool) and n:
+            raw = [raw] * n
+        if not isinstance(raw, list) or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in raw
+        ):
+            raise self._err_key(k, f"expected a list of numbers, got {raw!r}")
+        if n is not None and len(raw) != n:
+            raise self._err_key(k, f"expected {n} numbers, got {len(raw)}")
+        if n is None and len(raw) == 0:
+            raise self._err_key(k, "expected at least one number, got an empty list")
+        a = np.array(raw, dtype=float) * fac
+        if not np.all(np.isfinite(a)):
+            raise self._err_key(k, f"expected finite numbers, got {raw!r}")
+        if positive and not np.all(a > 0):
+            raise self._err_key(k, f"every entry must be positive, got {raw!r}")
+        if nonneg and not np.all(a >= 0):
+            raise self._err_key(k, f"every entry must be >= 0, got {raw!r}")
+        if unit_norm:
+            norm = float(np.linalg.norm(a))
+            if norm == 0.0:
+                raise self._err_key(k, "must be a non-zero vector")
+            a = a / norm
+        return a
+
+    def matrix3(self, name: str, dim: str = "-", default=_REQUIRED) -> np.ndarray:
+        """A 3×3 matrix (list of three lists of three numbers) in SI."""
+        hit = self._find(name, dim)
+        if hit is None:
+            if default is _REQUIRED:
+                raise self.error(name, self._required_msg(name, dim))
+            return None if default is None else np.array(default, dtype=float)
+        k, raw, fac = hit
+        ok = isinstance(raw, list) and len(raw) == 3 and all(
+            isinstance(row, list) and len(row) == 3
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in row)
+            for row in raw
+        )
+        if not ok:
+            raise self._err_key(k, f"expected a 3x3 matrix (three lists of three numbers), got {raw!r}")
+        return np.array(raw, dtype=float) * fac
+
+    def string(self, name: str, default=_REQUIRED, choices: tuple[str, ...] | None = None) -> str:
+        if name not in self.data:
+            if default is _REQUIRED:
+                raise self.error(name, "required key missing")
+            return default
+        self._used.add(name)
+        raw = self.data[name]
+        if not isinstance(raw, str):
+            raise self.error(name, f"expected a string, got {raw!r}")
+        if choices is not None and raw not in choices:
+            raise self.error(name, f"expected one of {', '.join(map(repr, choices))}, got {raw!r}")
+        return raw
+
+    def boolean(self, name: str, default=_REQUIRED) -> bool:
+        if name not in self.data:
+            if default is _REQUIRED:
+                raise self.error(name, "required key missing")
+            return default
+        self._used.add(name)
+        raw = self.data[name]
+        if not isinstance(raw, bool):
+            raise self.error(name, f"expected true or false, got {raw!r}")
+        return raw
+
+    def raw(self, name: str, default=_REQUIRED):
+        """The value as parsed (for keys whose type the caller checks)."""
+        if name not in self.data:
+            if default is _REQUIRED:
+                raise self.error(name, "required key missing")
+            return default
+        self._used.add(name)
+        return self.data[name]
+
+    def table(self, name: str, required: bool = False) -> Table | None:
+        """The sub-table ``name`` (None when absent and not required)."""
+        if name not in self.data:
+            if required:
+                raise self.error(name, "required table missing")
+            return None
+        self._used.add(name)
+        return Table(self.data[name], self.key(name), self.source)
+
+    def tables(self, name: str) -> list[Table]:
+        """An array of tables ``[[name]]`` (empty list when absent)."""
+        if name not in self.data:
+            return []
+        self._used.add(name)
+        raw = self.data[name]
+        if not isinstance(raw, list) or not all(isinstance(x, dict) for x in raw):
+            raise self.error(name, "expected an array of tables ([[...]])")
+        return [Table(x, f"{self.key(name)}[{i}]", self.source) for i, x in enumerate(raw)]
+
+    def finish(self) -> None:
+        """Raise :class:`ScenarioError` naming the first key of this table nobody read."""
+        unknown = [k for k in self.data if k not in self._used]
+        if unknown:
+            raise self.error(unknown[0], "unknown key")

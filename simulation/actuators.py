@@ -1,0 +1,182 @@
+"""Actuators between the flight software's commands and the dynamics: magnetorquers and wheels.
+
+Both are applied as a zero-order hold over one flight-software period ``P``: the dynamics
+integrate the *mean* dipole and the *mean* wheel torque over the period, so each actuator
+delivers the right impulse even when its output varies inside the period (PWM duty, the
+magnetometer's torquer-off window, the motor's first-order lag).
+
+References
+----------
+.. [1] F. L. Markley, J. L. Crassidis, *Fundamentals of Spacecraft Attitude Determination and
+   Control*, Springer, 2014, sec. 7.4-7.5 (magnetic torquers; reaction wheels, their
+   friction and their speed limits).
+.. [2] B. Bialke, "High fidelity mathematical modeling of reaction wheel performance",
+   *Advances in the Astronautical Sciences* 98, 1998, pp. 483-496 (viscous and Coulomb
+   friction, motor torque limits).
+.. [3] R. Wiśniewski, *Satellite Attitude Control Using Only Electromagnetic Actuation*, PhD
+   thesis, Aalborg University, 1996 (magnetometer sampling with the coils switched off).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["MagnetorquerConfig", "Magnetorquers", "WheelConfig", "Wheels"]
+
+
+@dataclass(frozen=True)
+class MagnetorquerConfig:
+    """Three orthogonal magnetorquers along the body axes.
+
+    Attributes
+    ----------
+    max_dipole : (3,) A·m²
+        Largest dipole per axis.
+    pwm_levels : int
+        Number of PWM duty steps from 0 to full dipole (0: continuous output).
+    time_sharing : bool
+        The coils are switched off for ``off_time`` at the start of each period while the
+        magnetometer samples, so it sees no coil field.
+    off_time : float
+        That window, s.
+    """
+
+    max_dipole: tuple = (0.1, 0.1, 0.1)
+    pwm_levels: int = 0
+    time_sharing: bool = True
+    off_time: float = 0.05
+
+
+class Magnetorquers:
+    """Saturate, quantise and duty-cycle a commanded dipole.
+
+    The command is scaled down as a whole (its direction kept) until every axis is within
+    ``max_dipole``; with PWM each axis is rounded to ``max_dipole/pwm_levels``; with time
+    sharing the dynamics see the period mean ``m (1 − off_time/P)``.
+    """
+
+    def __init__(self, config: MagnetorquerConfig, period: float):
+        m = np.asarray(config.max_dipole, dtype=float)
+        if m.shape != (3,) or not np.all(m > 0):
+            raise ValueError(f"magnetorquer.max_dipole: expected 3 positive numbers, got {config.max_dipole!r}")
+        if config.pwm_levels < 0:
+            raise ValueError(f"magnetorquer.pwm_levels: must be >= 0, got {config.pwm_levels}")
+        if config.time_sharing and not 0 <= config.off_time < period:
+            raise ValueError(
+                f"magnetorquer.off_time: must be in [0, flight-software period {period} s), "
+                f"got {config.off_time}"
+            )
+        self.config = config
+        self.max_dipole = m
+        self.period = period
+        self.duty = 1.0 - config.off_time / period if config.time_sharing else 1.0
+
+    def apply(self, m_cmd) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(m_on, m_mean)``: the dipole while the coils are on and its mean over the
+        period (what the dynamics integrate), both A·m², body frame."""
+        m = np.asarray(m_cmd, dtype=float)
+        ratio = float(np.max(np.abs(m) / self.max_dipole))
+        if ratio > 1.0:
+            m = m / ratio
+        if self.config.pwm_levels:
+            step = self.max_dipole / self.config.pwm_levels
+            m = np.round(m / step) * step
+        return m, self.duty * m
+
+
+@dataclass(frozen=True)
+class WheelConfig:
+    """One reaction or momentum wheel.
+
+    Attributes
+    ----------
+    axis : (3,) -
+        Spin axis, body frame (unit).
+    inertia : float
+        Axial moment of inertia of the rotor, kg·m².
+    max_torque : float
+        Largest motor torque, N·m.
+    max_speed : float
+        Largest rotor speed, rad/s (the motor cannot accelerate it further).
+    viscous_friction : float
+        Viscous coefficient, N·m·s/rad.
+    coulomb_friction : float
+        Coulomb friction torque, N·m.
+    time_constant : float
+        Motor first-order time constant, s (0: instantaneous).
+    name : str
+        Label in results.
+    """
+
+    axis: tuple = (0.0, 1.0, 0.0)
+    inertia: float = 1e-6
+    max_torque: float = 1e-4
+    max_speed: float = 1047.0
+    viscous_friction: float = 0.0
+    coulomb_friction: float = 0.0
+    time_constant: float = 0.0
+    name: str = "wheel"
+
+
+class Wheels:
+    """Motor torque with saturation, speed cut-off, first-order lag, and bearing friction.
+
+    The net torque on each rotor over a period, held constant, is
+    ``τ = τ̄_motor − c_v ω_w − c_c sign(ω_w)`` with ``ω_w = h_w/J_w`` at the period start and
+    ``τ̄_motor`` the period mean of the lagged motor torque
+    ``τ_m(t) = τ_c + (τ_m0 − τ_c) e^{−t/T}``, i.e. ``τ_c + (τ_m0 − τ_c)(T/P)(1 − e^{−P/T})``.
+    The friction is capped so it cannot reverse the rotor within one period. A motor
+    command that would speed a rotor beyond ``max_speed`` is cut to zero (Bialke [2]_).
+    """
+
+    def __init__(self, configs: tuple[WheelConfig, ...] | list[WheelConfig], period: float):
+        self.configs = tuple(configs)
+        self.period = period
+        n = len(self.configs)
+        self.inertia = np.array([c.inertia for c in self.configs], dtype=float)
+        self.max_torque = np.array([c.max_torque for c in self.configs], dtype=float)
+        self.max_speed = np.array([c.max_speed for c in self.configs], dtype=float)
+        self.viscous = np.array([c.viscous_friction for c in self.configs], dtype=float)
+        self.coulomb = np.array([c.coulomb_friction for c in self.configs], dtype=float)
+        tc = np.array([c.time_constant for c in self.configs], dtype=float)
+        for name, arr in (("inertia", self.inertia), ("max_torque", self.max_torque),
+                          ("max_speed", self.max_speed)):
+            if n and not np.all(arr > 0):
+                raise ValueError(f"wheel.{name}: must be positive, got {arr.tolist()}")
+        if n and (np.any(self.viscous < 0) or np.any(self.coulomb < 0) or np.any(tc < 0)):
+            raise ValueError("wheel friction coefficients and time constants must be >= 0")
+        # decay over one period and the mean weight of the initial torque
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self._decay = np.where(tc > 0, np.exp(-period / np.where(tc > 0, tc, 1.0)), 0.0)
+            self._mean_w = np.where(tc > 0, tc / period * (1.0 - self._decay), 0.0)
+        self.motor_torque = np.zeros(n)
+
+    @property
+    def count(self) -> int:
+        return len(self.configs)
+
+    def speed(self, h_w) -> np.ndarray:
+        """Rotor speeds (rad/s) from axial momenta ``h_w`` (N·m·s)."""
+        return np.asarray(h_w, dtype=float) / self.inertia
+
+    def apply(self, tau_cmd, h_w) -> np.ndarray:
+        """Net torque on each rotor (N·m) held over the next period, from the commanded motor
+        torques ``tau_cmd`` (N·m) and the rotor momenta ``h_w`` (N·m·s) at its start."""
+        cmd = np.clip(np.asarray(tau_cmd, dtype=float), -self.max_torque, self.max_torque)
+        w = self.speed(h_w)
+        cmd = np.where((np.abs(w) >= self.max_speed) & (cmd * w > 0), 0.0, cmd)
+        tau0 = self.motor_torque
+        mean_motor = cmd + (tau0 - cmd) * self._mean_w
+        self.motor_torque = cmd + (tau0 - cmd) * self._decay
+        friction = -self.viscous * w - self.coulomb * np.sign(w)
+        cap = self.inertia * np.abs(w) / self.period
+        friction = np.clip(friction, -cap, cap)
+        return mean_motor + friction
+
+
+def rpm(rad_s) -> np.ndarray:
+    """rad/s → revolutions per minute."""
+    return np.asarray(rad_s) * 60.0 / (2.0 * math.pi)

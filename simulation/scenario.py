@@ -1,0 +1,371 @@
+"""Scenarios: everything one simulation run needs, loaded from TOML.
+
+``Scenario.from_toml(path)`` reads the format of ``docs/scenario.md``; ``Scenario.default()``
+is the built-in AAUSAT-II-like 1U CubeSat (``simulation/scenarios/default.toml``). Values
+carrying a unit suffix (``_deg``, ``_km``, ``_nT``, ``_deg_s``, ``_rpm`` …) are converted to
+SI once, here. An unknown key, a missing required key or an impossible value raises
+:class:`ScenarioError` naming the key path and the file.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from environment.constants import MU_EARTH, R_EARTH
+from environment.sample import ATMOSPHERES, ECLIPSE_MODELS, EnvironmentConfig
+from environment.time import Epoch
+from simulation._config import ScenarioError, Table, load_toml
+from simulation.spacecraft_config import SpacecraftConfig, spacecraft_from_table
+
+__all__ = ["Scenario", "ScenarioError", "OrbitSpec", "FSWSpec", "DISTURBANCES"]
+
+DISTURBANCES = ("gravity_gradient", "aerodynamic", "solar_pressure", "magnetic")
+"""Disturbance torques a scenario can switch on (names of the symbolic model's terms)."""
+
+
+@dataclass(frozen=True)
+class OrbitSpec:
+    """The orbit: a TLE or osculating Keplerian elements, and the propagator's name.
+
+    ``elements`` holds a (m), e, i, raan, argp (rad) and nu (true anomaly, rad) at the
+    scenario epoch.
+    """
+
+    propagator: str
+    tle: tuple[str, str] | None = None
+    elements: dict | None = None
+
+    def build(self, epoch: Epoch):
+        """The propagator object and the offset (s) from its epoch to ``epoch``."""
+        from environment import orbit
+
+        registry = getattr(orbit, "PROPAGATORS", {})
+        if self.propagator not in registry:
+            raise ScenarioError(f"orbit.propagator: unknown propagator {self.propagator!r}; "
+                                f"available: {', '.join(sorted(registry)) or 'none'}")
+        cls = registry[self.propagator]
+        if self.tle is not None:
+            prop = cls.from_tle(orbit.TLE.from_lines(*self.tle))
+        else:
+            from environment.orbit.elements import keplerian_to_cartesian
+
+            el = self.elements
+            r, v = keplerian_to_cartesian(el["a"], el["e"], el["i"], el["raan"], el["argp"], el["nu"])
+            prop = cls.from_state(np.asarray(r), np.asarray(v), epoch)
+        return prop, prop.epoch.seconds_until(epoch)
+
+    def mean_motion(self) -> float:
+        """Mean motion, rad/s."""
+        if self.tle is not None:
+            from environment.orbit import TLE
+
+            return TLE.from_lines(*self.tle).mean_motion
+        return math.sqrt(MU_EARTH / self.elements["a"] ** 3)
+
+    def inclination(self) -> float:
+        """Inclination, rad."""
+        if self.tle is not None:
+            from environment.orbit import TLE
+
+            return TLE.from_lines(*self.tle).inclination
+        return self.elements["i"]
+
+
+@dataclass(frozen=True)
+class FSWSpec:
+    """Flight software: registry name or ``"module:Class"``, constructor options (SI), and
+    the IGRF degree of the on-board reference model."""
+
+    type: str = "bdot"
+    options: dict = field(default_factory=dict)
+    onboard_igrf_degree: int = 8
+
+    def build(self):
+        """A new flight-software object."""
+        from simulation.flight_software import FLIGHT_SOFTWARE
+
+        if ":" in self.type:
+            import importlib
+
+            mod, _, cls = self.type.partition(":")
+            try:
+                factory = getattr(importlib.import_module(mod), cls)
+            except (ImportError, AttributeError) as exc:
+                raise ScenarioError(f"flight_software.type: cannot import {self.type!r} ({exc})") from None
+        else:
+            factory = FLIGHT_SOFTWARE[self.type]
+        return factory(**self.options)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One simulation run (SI units, GCRF, quaternions body → GCRF scalar first).
+
+    Attributes
+    ----------
+    name, source : str
+        Label and the file it came from.
+    epoch : Epoch
+        t = 0, UTC.
+    duration : float
+        s.
+    dt : float
+        Dynamics step, s (the environment is sampled on this grid).
+    fsw_period, log_period : float
+        Flight-software and logging periods, s (integer multiples of ``dt`` and of
+        ``fsw_period`` respectively).
+    seed : int
+        Seeds every random draw of the run.
+    orbit : OrbitSpec
+    environment : EnvironmentConfig
+    disturbances : tuple of str
+        Subset of :data:`DISTURBANCES`.
+    spacecraft : SpacecraftConfig
+    q0 : (4,)
+        Initial attitude.
+    omega0 : (3,) rad/s
+        Initial body rate.
+    fsw : FSWSpec
+    detumble_rate : float
+        Rate magnitude (rad/s) defining "detumbled" in the summary.
+    settle_time : float
+        Time (s) after which pointing errors are counted in the summary.
+    """
+
+    name: str
+    source: str
+    epoch: Epoch
+    duration: float
+    dt: float
+    fsw_period: float
+    log_period: float
+    seed: int
+    orbit: OrbitSpec
+    environment: EnvironmentConfig
+    disturbances: tuple
+    spacecraft: SpacecraftConfig
+    q0: np.ndarray
+    omega0: np.ndarray
+    fsw: FSWSpec
+    detumble_rate: float
+    settle_time: float
+
+    @property
+    def substeps(self) -> int:
+        """Dynamics steps per flight-software step."""
+        return int(round(self.fsw_period / self.dt))
+
+    @property
+    def steps(self) -> int:
+        """Flight-software steps in the run."""
+        return int(math.floor(self.duration / self.fsw_period + 1e-9))
+
+    @property
+    def log_every(self) -> int:
+        """Flight-software steps per logged sample."""
+        return int(round(self.log_period / self.fsw_period))
+
+    def replace(self, **changes) -> Scenario:
+        """A copy with some fields changed (e.g. ``duration=600.0``)."""
+        return replace(self, **changes)
+
+    # --- loading -----------------------------------------------------------------------
+    @classmethod
+    def default(cls) -> Scenario:
+        """The built-in AAUSAT-II-like 1U CubeSat scenario."""
+        ref = resources.files("simulation") / "scenarios" / "default.toml"
+        with resources.as_file(ref) as path:
+            return cls.from_toml(path, source="built-in default.toml")
+
+    @classmethod
+    def from_toml(cls, path, source: str | None = None) -> Scenario:
+        """Load a scenario file (format: docs/scenario.md)."""
+        path = Path(path)
+        return cls.from_dict(load_toml(path), source=source or path.name)
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "<dict>") -> Scenario:
+        """Build a scenario from a parsed TOML document."""
+        root = Table(data, "", source)
+        sc = root.table("scenario", required=True)
+        name = sc.string("name", default=Path(source).stem)
+        seed = int(sc.number("seed", default=0, integer=True, nonneg=True))
+
+        tm = root.table("time", required=True)
+        dt = tm.number("dynamics_step", "time", positive=True)
+        fsw_rate = tm.number("fsw_rate", "frequency", positive=True)
+        log_rate = tm.number("log_rate", "frequency", default=fsw_rate, positive=True)
+        tm.finish()
+        fsw_period, log_period = 1.0 / fsw_rate, 1.0 / log_rate
+        ratio = fsw_period / dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise tm.error("fsw_rate", f"the flight-software period {fsw_period:g} s must be a whole "
+                           f"multiple of dynamics_step {dt:g} s")
+        lr = log_period / fsw_period
+        if abs(lr - round(lr)) > 1e-9 * lr or round(lr) < 1:
+            raise tm.error("log_rate", f"the log period {log_period:g} s must be a whole multiple of "
+                           f"the flight-software period {fsw_period:g} s")
+
+        orbit = _orbit(root.table("orbit", required=True))
+        epoch_text = sc.raw("epoch", default=None)
+        if epoch_text is None:
+            if orbit.tle is None:
+                raise sc.error("epoch", "required key missing (an orbit given by elements needs an epoch)")
+            from environment.orbit import TLE
+
+            epoch = TLE.from_lines(*orbit.tle).epoch
+        else:
+            try:
+                epoch = Epoch(epoch_text)
+            except (TypeError, ValueError) as exc:
+                raise sc.error("epoch", str(exc)) from None
+        period = 2.0 * math.pi / orbit.mean_motion()
+        if "duration_orbits" in sc.data:
+            duration = sc.number("duration_orbits", positive=True) * period
+            if any(k.startswith("duration") and k != "duration_orbits" for k in sc.data):
+                raise sc.error("duration_orbits", "give the duration once")
+        else:
+            duration = sc.number("duration", "time", positive=True)
+        if duration < fsw_period:
+            raise sc.error("duration", f"shorter than one flight-software period ({fsw_period:g} s)")
+        sc.finish()
+
+        environment, disturbances = _environment(root.table("environment", required=True))
+        spacecraft = spacecraft_from_table(root.table("spacecraft", required=True), fsw_period)
+        q0, omega0 = _attitude(root.table("attitude", required=True))
+        fsw = _fsw(root.table("flight_software", required=True))
+        an = root.table("analysis")
+        if an is not None:
+            detumble_rate = an.number("detumble_rate", "rate", default=math.radians(0.5), positive=True)
+            settle_time = an.number("settle_time", "time", default=0.0, nonneg=True)
+            an.finish()
+        else:
+            detumble_rate, settle_time = math.radians(0.5), 0.0
+        root.finish()
+        return cls(name=name, source=source, epoch=epoch, duration=duration, dt=dt,
+                   fsw_period=fsw_period, log_period=log_period, seed=seed, orbit=orbit,
+                   environment=environment, disturbances=disturbances, spacecraft=spacecraft,
+                   q0=q0, omega0=omega0, fsw=fsw, detumble_rate=detumble_rate,
+                   settle_time=settle_time)
+
+
+def _orbit(t: Table) -> OrbitSpec:
+    tle = t.raw("tle", default=None)
+    el = t.table("elements")
+    if (tle is None) == (el is None):
+        raise t.error("tle", "give exactly one of orbit.tle or [orbit.elements]")
+    if tle is not None:
+        if not (isinstance(tle, list) and len(tle) == 2 and all(isinstance(x, str) for x in tle)):
+            raise t.error("tle", f"expected the two TLE lines as a list of 2 strings, got {tle!r}")
+        from environment.orbit import TLE, TLEError
+
+        try:
+            TLE.from_lines(*tle)
+        except TLEError as exc:
+            raise t.error("tle", str(exc)) from None
+        prop = t.string("propagator", default="sgp4")
+        t.finish()
+        return OrbitSpec(prop, tle=(tle[0], tle[1]))
+    has_a, has_h = any(k.startswith("semi_major_axis") for k in el.data), any(
+        k.startswith("altitude") for k in el.data)
+    if has_a == has_h:
+        raise el.error("semi_major_axis", "give exactly one of semi_major_axis or altitude")
+    a = (el.number("semi_major_axis", "length", positive=True) if has_a
+         else R_EARTH + el.number("altitude", "length", positive=True))
+    e = el.number("eccentricity", default=0.0, min=0.0)
+    if e >= 1.0:
+        raise el.error("eccentricity", f"must be < 1 for a closed orbit, got {e}")
+    if a * (1.0 - e) <= R_EARTH:
+        raise el.error("eccentricity" if has_a else "altitude", "the perigee is below the Earth's surface")
+    has_ma = any(k.startswith("mean_anomaly") for k in el.data)
+    if has_ma:
+        from environment.orbit.elements import mean_to_true
+
+        nu = float(mean_to_true(el.number("mean_anomaly", "angle"), e))
+    else:
+        nu = el.number("true_anomaly", "angle", default=0.0)
+    elements = {
+        "a": a, "e": e,
+        "i": el.number("inclination", "angle", min=0.0, max=math.pi),
+        "raan": el.number("raan", "angle", default=0.0),
+        "argp": el.number("arg_perigee", "angle", default=0.0),
+        "nu": nu,
+    }
+    el.finish()
+    prop = t.string("propagator", default="kepler")
+    t.finish()
+    return OrbitSpec(prop, elements=elements)
+
+
+def _environment(t: Table) -> tuple[EnvironmentConfig, tuple]:
+    refl = t.raw("albedo_reflectivity", default="toms")
+    if not (isinstance(refl, str) or (isinstance(refl, (int, float)) and not isinstance(refl, bool))):
+        raise t.error("albedo_reflectivity", f"expected 'toms', 'ceres' or a number, got {refl!r}")
+    try:
+        cfg = EnvironmentConfig(
+            igrf_degree=int(t.number("igrf_degree", default=13, integer=True, min=1, max=13)),
+            atmosphere=t.string("atmosphere", default="harris-priester", choices=ATMOSPHERES),
+            albedo=t.boolean("albedo", default=True),
+            albedo_reflectivity=refl if isinstance(refl, str) else float(refl),
+            albedo_resolution=t.number("albedo_resolution", "angle", default=math.radians(5.0),
+                                       positive=True) * 180.0 / math.pi,
+            eclipse=t.string("eclipse", default="conical", choices=ECLIPSE_MODELS),
+            f107=t.number("f107", default=150.0, positive=True),
+            f107a=t.number("f107a", default=150.0, positive=True),
+            ap=t.number("ap", default=4.0, nonneg=True),
+        )
+    except ValueError as exc:
+        if isinstance(exc, ScenarioError):
+            raise
+        raise t.error("albedo_reflectivity", str(exc)) from None
+    d = t.table("disturbances")
+    if d is None:
+        dist = DISTURBANCES
+    else:
+        dist = tuple(k for k in DISTURBANCES if d.boolean(k, default=True))
+        d.finish()
+    t.finish()
+    return cfg, dist
+
+
+def _attitude(t: Table) -> tuple[np.ndarray, np.ndarray]:
+    q = t.vector("quaternion", n=4, default=(1.0, 0.0, 0.0, 0.0))
+    nq = float(np.linalg.norm(q))
+    if abs(nq - 1.0) > 1e-6:
+        raise t.error("quaternion", f"must be a unit quaternion [w, x, y, z], norm is {nq:.6g}")
+    w = t.vector("rate", "rate", default=(0.0, 0.0, 0.0))
+    t.finish()
+    return q / nq, w
+
+
+def _fsw(t: Table) -> FSWSpec:
+    from simulation.flight_software import FLIGHT_SOFTWARE
+
+    kind = t.string("type")
+    if ":" not in kind and kind not in FLIGHT_SOFTWARE:
+        raise t.error("type", f"unknown flight software {kind!r}; available: "
+                      f"{', '.join(sorted(FLIGHT_SOFTWARE))} or 'package.module:Class'")
+    deg = int(t.number("onboard_igrf_degree", default=8, integer=True, min=1, max=13))
+    opts = t.table("options")
+    options = {}
+    if opts is not None:
+        if kind == "bdot":
+            if "gain" in opts.data:
+                options["gain"] = opts.number("gain", positive=True)
+            if any(k.startswith("detumbled_rate") for k in opts.data):
+                options["detumbled_rate"] = opts.number("detumbled_rate", "rate", positive=True)
+            opts.finish()
+        else:
+            options = dict(opts.data)
+    t.finish()
+    spec = FSWSpec(kind, options, deg)
+    try:
+        spec.build()
+    except TypeError as exc:
+        raise t.error("options", f"rejected by {kind!r}: {exc}") from None
+    return spec

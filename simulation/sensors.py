@@ -1,0 +1,552 @@
+"""Attitude sensors: gyro, magnetometer, coarse and fine sun sensors, star tracker, GPS.
+
+Each sensor is built from a frozen configuration dataclass and samples *truth* (body-frame
+vectors from the attitude loop, GCRF quantities from the environment sample) into a
+:class:`Reading` ``(t, value, valid)``. A sensor has its own ``rate`` (Hz); the simulator
+samples it when it is due. Every random draw comes from the :class:`numpy.random.Generator`
+given to the sensor, so a seed reproduces a run.
+
+Inputs broadcast over leading axes: one instant is ``(3,)`` → ``(3,)``; a batch of ``N``
+*successive* samples is ``(N, 3)`` → ``(N, 3)`` (sensors with internal state, the gyro bias,
+advance it sample by sample along the first axis).
+
+Units: rad/s (gyro), T (magnetometer), rad (sun-sensor angles), m and m/s (GPS); the coarse
+sun sensors report each photodiode's current in units of ``scale`` (the current at normal
+incidence in full Sun at 1 AU).
+
+References
+----------
+.. [1] R. L. Farrenkopf, "Analytic steady-state accuracy solutions for two common spacecraft
+   attitude estimators", *J. Guidance and Control* 1(4), 1978, pp. 282-284 (gyro model with
+   angle and rate random walk).
+.. [2] J. L. Crassidis, J. L. Junkins, *Optimal Estimation of Dynamic Systems*, 2nd ed., CRC
+   Press, 2012, sec. 7.2.4 (discrete-time simulation of that gyro model).
+.. [3] IEEE Std 952-1997, *IEEE Standard Specification Format Guide and Test Procedure for
+   Single-Axis Interferometric Fiber Optic Gyros*, annex C (Allan variance of ARW and RRW).
+.. [4] F. L. Markley, J. L. Crassidis, *Fundamentals of Spacecraft Attitude Determination and
+   Control*, Springer, 2014, ch. 4 (sensor models: magnetometers, sun sensors, star trackers).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from environment.constants import AU, R_EARTH, SOLAR_FLUX_1AU
+
+__all__ = [
+    "Reading",
+    "GyroConfig",
+    "Gyro",
+    "MagnetometerConfig",
+    "Magnetometer",
+    "CoarseSunSensorConfig",
+    "CoarseSunSensors",
+    "FineSunSensorConfig",
+    "FineSunSensor",
+    "StarTrackerConfig",
+    "StarTracker",
+    "GPSConfig",
+    "GPS",
+    "SensorSuiteConfig",
+    "SENSOR_CLASSES",
+    "misalignment_matrix",
+    "quantise",
+]
+
+
+@dataclass
+class Reading:
+    """One sensor sample (or a batch of them).
+
+    Attributes
+    ----------
+    t : float or ndarray
+        Sample time, s since the scenario epoch.
+    value : ndarray
+        The measurement in the sensor's unit (see the module docstring), body frame unless
+        the sensor says otherwise.
+    valid : bool or ndarray of bool
+        False when the sensor has no usable output (out of field of view, eclipse, blinded).
+    """
+
+    t: float | np.ndarray
+    value: np.ndarray
+    valid: bool | np.ndarray
+
+
+def misalignment_matrix(angles) -> np.ndarray:
+    """Rotation matrix (sensor axes → body axes) of a small misalignment rotation vector (rad).
+
+    Rodrigues' formula ``R = I + sin θ K + (1 − cos θ) K²`` of the rotation vector ``angles``
+    (Markley & Crassidis 2014, eq. 2.109).
+    """
+    a = np.asarray(angles, dtype=float)
+    theta = float(np.linalg.norm(a))
+    if theta == 0.0:
+        return np.eye(3)
+    k = a / theta
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(theta) * kx + (1.0 - math.cos(theta)) * kx @ kx
+
+
+def quantise(x: np.ndarray, step: float) -> np.ndarray:
+    """Round ``x`` to the nearest multiple of ``step`` (no-op for ``step == 0``)."""
+    if step <= 0.0:
+        return x
+    return np.round(x / step) * step
+
+
+def _check_rate(rate: float, name: str) -> None:
+    if not (rate > 0 and math.isfinite(rate)):
+        raise ValueError(f"{name}.rate: must be a positive number of Hz, got {rate!r}")
+
+
+def _error_matrix(scale_factor, misalignment) -> np.ndarray:
+    """Measured = M @ true: diag(1 + scale factor) after the misalignment rotation."""
+    return np.diag(1.0 + np.asarray(scale_factor, dtype=float)) @ misalignment_matrix(misalignment).T
+
+
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class GyroConfig:
+    """Three-axis rate gyro (Farrenkopf model [1]_ with scale factor and misalignment).
+
+    Attributes
+    ----------
+    rate : float
+        Sample rate, Hz.
+    bias : (3,) rad/s
+        Initial bias.
+    arw : float
+        Angle random walk σ_v, rad/√s (deg/√h × π/180/60).
+    rrw : float
+        Rate random walk σ_u, rad/s/√s (drives the bias random walk).
+    bias_instability : float
+        Standard deviation of an additional first-order Gauss–Markov bias, rad/s (0: off).
+    bias_correlation_time : float
+        Its correlation time, s.
+    scale_factor : (3,) -
+        Scale-factor error per axis (0.001 = 1000 ppm).
+    misalignment : (3,) rad
+        Small rotation vector from body to sensor axes.
+    range : float
+        Saturation, rad/s (per axis).
+    resolution : float
+        Quantisation step, rad/s (0: none).
+    """
+
+    rate: float = 10.0
+    bias: tuple = (0.0, 0.0, 0.0)
+    arw: float = 0.0
+    rrw: float = 0.0
+    bias_instability: float = 0.0
+    bias_correlation_time: float = 300.0
+    scale_factor: tuple = (0.0, 0.0, 0.0)
+    misalignment: tuple = (0.0, 0.0, 0.0)
+    range: float = math.inf
+    resolution: float = 0.0
+
+
+class Gyro:
+    """Rate gyro: ``ω̃ = sat(Q(M ω + β̄ + η))`` with Farrenkopf's discrete noise model.
+
+    Between samples ``Δt = 1/rate`` apart, the bias follows ``β_{k+1} = β_k + σ_u √Δt w_u``
+    and the output holds the mean bias ``(β_k + β_{k+1})/2`` plus white noise of standard
+    deviation ``√(σ_v²/Δt + σ_u² Δt/12)`` (Crassidis & Junkins [2]_, eq. 7.29 ff.). So the
+    Allan variance of the output is ``σ_v²/τ`` (ARW) at short and ``σ_u² τ/3`` (RRW) at long
+    cluster times ``τ`` [3]_.
+    """
+
+    def __init__(self, config: GyroConfig, rng: np.random.Generator):
+        _check_rate(config.rate, "gyro")
+        self.config = config
+        self.rng = rng
+        self.period = 1.0 / config.rate
+        self.bias = np.array(config.bias, dtype=float)
+        self._gm = np.zeros(3)
+        self._m = _error_matrix(config.scale_factor, config.misalignment)
+        dt = self.period
+        self._sig_noise = math.sqrt(config.arw**2 / dt + config.rrw**2 * dt / 12.0)
+        self._sig_walk = config.rrw * math.sqrt(dt)
+        if config.bias_instability > 0:
+            self._phi = math.exp(-dt / config.bias_correlation_time)
+            self._sig_gm = config.bias_instability * math.sqrt(1.0 - self._phi**2)
+        else:
+            self._phi = 0.0
+            self._sig_gm = 0.0
+
+    def measure(self, t, omega_b) -> Reading:
+        """Sample the body rate ``omega_b`` (rad/s, body) at time(s) ``t`` (s)."""
+        w = np.asarray(omega_b, dtype=float)
+        single = w.ndim == 1
+        w2 = w.reshape(1, 3) if single else w
+        n = w2.shape[0]
+        draws = self.rng.standard_normal((n, 9 if self._sig_gm else 6))
+        walk = np.cumsum(self._sig_walk * draws[:, 3:6], axis=0)
+        b_prev = self.bias + np.vstack([np.zeros((1, 3)), walk[:-1]])
+        b_next = self.bias + walk
+        self.bias = b_next[-1].copy()
+        mean_bias = 0.5 * (b_prev + b_next)
+        if self._sig_gm:
+            gm = np.empty((n, 3))
+            g = self._gm
+            for i in range(n):  # first-order recursion along the successive samples
+                g = self._phi * g + self._sig_gm * draws[i, 6:9]
+                gm[i] = g
+            self._gm = g
+            mean_bias = mean_bias + gm
+        out = w2 @ self._m.T + mean_bias + self._sig_noise * draws[:, 0:3]
+        out = quantise(out, self.config.resolution)
+        valid = np.all(np.abs(w2) <= self.config.range, axis=1)
+        out = np.clip(out, -self.config.range, self.config.range)
+        if single:
+            return Reading(t, out[0], bool(valid[0]))
+        return Reading(np.asarray(t), out, valid)
+
+
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class MagnetometerConfig:
+    """Three-axis magnetometer.
+
+    Attributes
+    ----------
+    rate : float
+        Sample rate, Hz.
+    noise : float
+        White-noise standard deviation per axis, T.
+    bias : (3,) T
+        Constant bias (hard-iron residual after calibration).
+    scale_factor : (3,) -
+        Scale-factor error per axis.
+    misalignment : (3,) rad
+        Small rotation vector from body to sensor axes.
+    range : float
+        Saturation per axis, T.
+    resolution : float
+        Quantisation step, T (0: none).
+    torquer_coupling : float
+        Field at the sensor per unit torquer dipole, T/(A·m²), along the dipole, added when
+        the torquers are on during the sample (0: none).
+    """
+
+    rate: float = 1.0
+    noise: float = 0.0
+    bias: tuple = (0.0, 0.0, 0.0)
+    scale_factor: tuple = (0.0, 0.0, 0.0)
+    misalignment: tuple = (0.0, 0.0, 0.0)
+    range: float = math.inf
+    resolution: float = 0.0
+    torquer_coupling: float = 0.0
+
+
+class Magnetometer:
+    """``b̃ = sat(Q(M b + bias + c·m + σ w))`` in the body frame, tesla (Markley & Crassidis [4]_, sec. 4.2)."""
+
+    def __init__(self, config: MagnetometerConfig, rng: np.random.Generator):
+        _check_rate(config.rate, "magnetometer")
+        self.config = config
+        self.rng = rng
+        self.period = 1.0 / config.rate
+        self._m = _error_matrix(config.scale_factor, config.misalignment)
+        self._bias = np.array(config.bias, dtype=float)
+
+    def measure(self, t, b_body, dipole_on=None) -> Reading:
+        """Sample the field ``b_body`` (T, body); ``dipole_on`` (A·m², body) is the torquer
+        dipole active during the sample (None or zeros when sampled with the torquers off)."""
+        b = np.asarray(b_body, dtype=float)
+        out = b @ self._m.T + self._bias + self.config.noise * self.rng.standard_normal(b.shape)
+        if dipole_on is not None and self.config.torquer_coupling:
+            out = out + self.config.torquer_coupling * np.asarray(dipole_on, dtype=float)
+        out = quantise(out, self.config.resolution)
+        valid = np.all(np.abs(out) < self.config.range, axis=-1)
+        out = np.clip(out, -self.config.range, self.config.range)
+        return Reading(t, out, valid if out.ndim > 1 else bool(valid))
+
+
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CoarseSunSensorConfig:
+    """Photodiodes on the body facets (cosine detectors).
+
+    Attributes
+    ----------
+    rate : float
+        Sample rate, Hz.
+    normals : (k, 3) -
+        Unit normal of each photodiode, body frame.
+    fov : float
+        Half-angle field of view from the normal, rad (≤ π/2).
+    scale : float
+        Output at normal incidence, full Sun, 1 AU (e.g. the short-circuit current in A;
+        1.0 gives the output as a fraction of it).
+    noise : float
+        White-noise standard deviation, in output units.
+    resolution : float
+        Quantisation step (ADC), in output units (0: none).
+    albedo : bool
+        Add the Earth-albedo irradiance on each photodiode.
+    """
+
+    rate: float = 1.0
+    normals: tuple = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
+    fov: float = math.radians(80.0)
+    scale: float = 1.0
+    noise: float = 0.0
+    resolution: float = 0.0
+    albedo: bool = True
+
+
+class CoarseSunSensors:
+    """Cosine photodiodes: ``I_j = scale·[ν (1 AU/d)² max(0, n_j·ŝ)·[∠(n_j, ŝ) < fov] + E_alb,j/Φ] + noise``.
+
+    ``ν`` is the illumination fraction (0 in umbra: only albedo and noise remain), ``d`` the
+    Sun distance, ``Φ`` the solar flux at 1 AU and ``E_alb,j`` the albedo irradiance (W/m²)
+    on photodiode ``j``. Outputs are clipped at zero (a photodiode cannot source current).
+    Markley & Crassidis [4]_, sec. 4.3.
+    """
+
+    def __init__(self, config: CoarseSunSensorConfig, rng: np.random.Generator):
+        _check_rate(config.rate, "sun_sensors")
+        n = np.asarray(config.normals, dtype=float)
+        if n.ndim != 2 or n.shape[1] != 3 or n.shape[0] == 0:
+            raise ValueError(f"sun_sensors.normals: expected (k, 3), got shape {n.shape}")
+        if not 0 < config.fov <= math.pi / 2:
+            raise ValueError(f"sun_sensors.fov: must be in (0, 90] deg, got {math.degrees(config.fov)} deg")
+        self.config = config
+        self.rng = rng
+        self.period = 1.0 / config.rate
+        self.normals = n / np.linalg.norm(n, axis=1, keepdims=True)
+        self._cos_fov = math.cos(config.fov)
+
+    @property
+    def count(self) -> int:
+        return self.normals.shape[0]
+
+    def measure(self, t, s_body, nu, sun_distance, albedo_irradiance=None) -> Reading:
+        """Sample the photodiodes.
+
+        Parameters
+        ----------
+        s_body : (..., 3)
+            Unit vector satellite → Sun, body frame.
+        nu : (...) -
+            Illumination fraction.
+        sun_distance : (...) m
+            Satellite–Sun distance.
+        albedo_irradiance : (..., k) W/m², optional
+            Albedo irradiance on each photodiode (used when the config's ``albedo`` is on).
+        """
+        s = np.asarray(s_body, dtype=float)
+        c = s @ self.normals.T
+        lit = np.where(c >= self._cos_fov, c, 0.0)
+        flux = np.asarray(nu, dtype=float) * (AU / np.asarray(sun_distance, dtype=float)) ** 2
+        out = lit * flux[..., None] if np.ndim(flux) else lit * flux
+        if self.config.albedo and albedo_irradiance is not None:
+            out = out + np.asarray(albedo_irradiance, dtype=float) / SOLAR_FLUX_1AU
+        out = self.config.scale * out + self.config.noise * self.rng.standard_normal(out.shape)
+        out = quantise(np.maximum(out, 0.0), self.config.resolution)
+        return Reading(t, out, np.ones(out.shape[:-1], bool) if out.ndim > 1 else True)
+
+
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class FineSunSensorConfig:
+    """Two-axis fine sun sensor.
+
+    Attributes
+    ----------
+    rate : float
+        Sample rate, Hz.
+    boresight, x_axis : (3,) -
+        Sensor z (boresight) and x axes in the body frame (x is made orthogonal to z).
+    fov : float
+        Half-angle field of view, rad.
+    noise : float
+        Noise standard deviation on each angle, rad.
+    min_illumination : float
+        Smallest illumination fraction with a valid output.
+    """
+
+    rate: float = 1.0
+    boresight: tuple = (0.0, 0.0, 1.0)
+    x_axis: tuple = (1.0, 0.0, 0.0)
+    fov: float = math.radians(60.0)
+    noise: float = math.radians(0.1)
+    min_illumination: float = 0.5
+
+
+def _sensor_frame(boresight, x_axis) -> np.ndarray:
+    """Rows = sensor x, y, z axes in the body frame."""
+    z = np.asarray(boresight, dtype=float)
+    z = z / np.linalg.norm(z)
+    x = np.asarray(x_axis, dtype=float)
+    x = x - (x @ z) * z
+    nx = np.linalg.norm(x)
+    if nx < 1e-9:
+        raise ValueError(f"x_axis {x_axis!r} is parallel to the boresight {boresight!r}")
+    x = x / nx
+    return np.vstack([x, np.cross(z, x), z])
+
+
+class FineSunSensor:
+    """Two angles ``α = atan2(s_x, s_z)``, ``β = atan2(s_y, s_z)`` of the Sun in sensor axes, plus noise.
+
+    Valid only when the Sun is within ``fov`` of the boresight and ``ν ≥ min_illumination``
+    (Markley & Crassidis [4]_, sec. 4.3).
+    """
+
+    def __init__(self, config: FineSunSensorConfig, rng: np.random.Generator):
+        _check_rate(config.rate, "fine_sun_sensor")
+        self.config = config
+        self.rng = rng
+        self.period = 1.0 / config.rate
+        self.frame = _sensor_frame(config.boresight, config.x_axis)
+        self._cos_fov = math.cos(config.fov)
+
+    def measure(self, t, s_body, nu) -> Reading:
+        """Sample the sensor; ``s_body`` unit satellite→Sun (body), ``nu`` illumination."""
+        s = np.asarray(s_body, dtype=float) @ self.frame.T
+        ang = np.stack([np.arctan2(s[..., 0], s[..., 2]), np.arctan2(s[..., 1], s[..., 2])], axis=-1)
+        ang = ang + self.config.noise * self.rng.standard_normal(ang.shape)
+        valid = (s[..., 2] >= self._cos_fov) & (np.asarray(nu) >= self.config.min_illumination)
+        return Reading(t, ang, valid if np.ndim(valid) else bool(valid))
+
+
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class StarTrackerConfig:
+    """Star tracker giving the attitude quaternion.
+
+    Attributes
+    ----------
+    rate : float
+        Update rate, Hz.
+    boresight, x_axis : (3,) -
+        Sensor axes in the body frame.
+    noise_cross : float
+        Noise standard deviation across the boresight (each of sensor x, y), rad.
+    noise_about : float
+        Noise standard deviation about the boresight, rad.
+    sun_exclusion, earth_exclusion, moon_exclusion : float
+        Half-angle exclusion cones around the Sun, the Earth's limb and the Moon, rad; no
+        output when the body is inside its cone.
+    """
+
+    rate: float = 4.0
+    boresight: tuple = (0.0, 0.0, 1.0)
+    x_axis: tuple = (1.0, 0.0, 0.0)
+    noise_cross: float = math.radians(5.0 / 3600.0)
+    noise_about: float = math.radians(40.0 / 3600.0)
+    sun_exclusion: float = math.radians(45.0)
+    earth_exclusion: float = math.radians(20.0)
+    moon_exclusion: float = math.radians(10.0)
+
+
+class StarTracker:
+    """Measured attitude ``q̃ = q ⊗ δq(R_sᵀ ε)``, ε ~ N(0, diag(σ_c², σ_c², σ_a²)) in sensor axes.
+
+    Blinded (invalid) when the boresight lies within the Sun or Moon exclusion angle of
+    those bodies, or within the Earth exclusion angle of the Earth's limb (Markley &
+    Crassidis [4]_, sec. 4.4).
+    """
+
+    def __init__(self, config: StarTrackerConfig, rng: np.random.Generator):
+        _check_rate(config.rate, "star_tracker")
+        self.config = config
+        self.rng = rng
+        self.period = 1.0 / config.rate
+        self.frame = _sensor_frame(config.boresight, config.x_axis)
+        self._sigma = np.array([config.noise_cross, config.noise_cross, config.noise_about])
+
+    def measure(self, t, q, s_body, moon_body, nadir_body, r_norm) -> Reading:
+        """Sample the tracker.
+
+        Parameters
+        ----------
+        q : (..., 4)
+            True attitude, body → GCRF, scalar first.
+        s_body, moon_body, nadir_body : (..., 3)
+            Unit vectors satellite → Sun, → Moon, → Earth centre in the body frame.
+        r_norm : (...) m
+            Geocentric distance (sets the Earth's apparent radius).
+        """
+        from symbolic.quaternion import error_quaternion, qmul
+
+        err = (self.rng.standard_normal(np.shape(q)[:-1] + (3,)) * self._sigma) @ self.frame
+        qm = qmul(q, error_quaternion(err))
+        bore = self.frame[2]
+        cos_sun = np.asarray(s_body) @ bore
+        cos_moon = np.asarray(moon_body) @ bore
+        earth_radius = np.arcsin(np.clip(R_EARTH / np.asarray(r_norm, dtype=float), -1.0, 1.0))
+        ang_earth = np.arccos(np.clip(np.asarray(nadir_body) @ bore, -1.0, 1.0))
+        c = self.config
+        valid = (
+            (cos_sun < math.cos(c.sun_exclusion))
+            & (cos_moon < math.cos(c.moon_exclusion))
+            & (ang_earth > earth_radius + c.earth_exclusion)
+        )
+        return Reading(t, qm, valid if np.ndim(valid) else bool(valid))
+
+
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class GPSConfig:
+    """GPS receiver: position and velocity in GCRF with white noise.
+
+    Attributes
+    ----------
+    rate : float
+        Fix rate, Hz.
+    position_noise : float
+        Standard deviation per axis, m.
+    velocity_noise : float
+        Standard deviation per axis, m/s.
+    """
+
+    rate: float = 1.0
+    position_noise: float = 10.0
+    velocity_noise: float = 0.1
+
+
+class GPS:
+    """Position and velocity fix ``[r + σ_r w, v + σ_v w]`` (6,), GCRF, m and m/s."""
+
+    def __init__(self, config: GPSConfig, rng: np.random.Generator):
+        _check_rate(config.rate, "gps")
+        self.config = config
+        self.rng = rng
+        self.period = 1.0 / config.rate
+        self._sigma = np.array([config.position_noise] * 3 + [config.velocity_noise] * 3)
+
+    def measure(self, t, r_gcrf, v_gcrf) -> Reading:
+        """Sample the receiver; ``r_gcrf`` (m) and ``v_gcrf`` (m/s, inertial)."""
+        rv = np.concatenate([np.asarray(r_gcrf, float), np.asarray(v_gcrf, float)], axis=-1)
+        out = rv + self._sigma * self.rng.standard_normal(rv.shape)
+        return Reading(t, out, np.ones(out.shape[:-1], bool) if out.ndim > 1 else True)
+
+
+@dataclass(frozen=True)
+class SensorSuiteConfig:
+    """Which sensors the spacecraft carries (None: not fitted)."""
+
+    gyro: GyroConfig | None = None
+    magnetometer: MagnetometerConfig | None = None
+    sun_sensors: CoarseSunSensorConfig | None = None
+    fine_sun_sensor: FineSunSensorConfig | None = None
+    star_tracker: StarTrackerConfig | None = None
+    gps: GPSConfig | None = None
+
+
+SENSOR_CLASSES = {
+    "gyro": Gyro,
+    "magnetometer": Magnetometer,
+    "sun_sensors": CoarseSunSensors,
+    "fine_sun_sensor": FineSunSensor,
+    "star_tracker": StarTracker,
+    "gps": GPS,
+}
+"""Sensor name → class, in the order the simulator samples them."""

@@ -1,0 +1,337 @@
+"""The spacecraft description: mass properties, surfaces, sensors, actuators (from TOML).
+
+:class:`SpacecraftConfig` holds everything the truth simulation needs about the vehicle;
+:meth:`SpacecraftConfig.to_spacecraft` builds the :class:`symbolic.spacecraft.Spacecraft`
+the CasADi model is made from. The TOML layout is documented in ``docs/scenario.md``
+(``[spacecraft]`` and its sub-tables).
+
+References
+----------
+.. [1] D. A. Vallado, *Fundamentals of Astrodynamics and Applications*, 4th ed., 2013,
+   sec. 8.6.2 (drag coefficient ≈ 2.2 of a flat plate in free-molecular flow).
+.. [2] O. Montenbruck, E. Gill, *Satellite Orbits*, Springer, 2000, sec. 3.4 (absorbed,
+   specular and diffuse fractions of a surface in solar radiation pressure).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from simulation._config import ScenarioError, Table
+from simulation.actuators import MagnetorquerConfig, WheelConfig
+from simulation.sensors import (
+    CoarseSunSensorConfig,
+    FineSunSensorConfig,
+    GPSConfig,
+    GyroConfig,
+    MagnetometerConfig,
+    SensorSuiteConfig,
+    StarTrackerConfig,
+)
+
+__all__ = ["FacetConfig", "SpacecraftConfig", "box_facets", "spacecraft_from_table"]
+
+
+@dataclass(frozen=True)
+class FacetConfig:
+    """One flat outer surface (drag and radiation pressure).
+
+    area m²; normal (3,) outward unit, body; center_of_pressure (3,) m from the centre of
+    mass, body; drag_coefficient -; absorbed, specular, diffuse: optical fractions summing
+    to 1 [2]_.
+    """
+
+    area: float
+    normal: tuple
+    center_of_pressure: tuple
+    drag_coefficient: float = 2.2
+    absorbed: float = 0.6
+    specular: float = 0.1
+    diffuse: float = 0.3
+
+
+def box_facets(size, com_offset=(0.0, 0.0, 0.0), **surface) -> tuple[FacetConfig, ...]:
+    """The six faces of a box of edge lengths ``size`` (m) centred on the geometric centre,
+    with the centre of mass at ``com_offset`` (m, body) from it."""
+    size = np.asarray(size, dtype=float)
+    com = np.asarray(com_offset, dtype=float)
+    out = []
+    for axis in range(3):
+        other = [i for i in range(3) if i != axis]
+        area = float(size[other[0]] * size[other[1]])
+        for sign in (1.0, -1.0):
+            n = np.zeros(3)
+            n[axis] = sign
+            cp = n * size[axis] / 2.0 - com
+            out.append(FacetConfig(area, tuple(n), tuple(cp), **surface))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class SpacecraftConfig:
+    """The spacecraft.
+
+    Attributes
+    ----------
+    name : str
+    mass : float
+        kg.
+    inertia : (3, 3) kg·m²
+        About the centre of mass, body frame (symmetric positive definite).
+    facets : tuple of FacetConfig
+    residual_dipole : (3,) A·m²
+        Uncompensated magnetic dipole, body frame.
+    magnetorquer : MagnetorquerConfig or None
+    wheels : tuple of WheelConfig
+    wheel_speed0 : (n_w,) rad/s
+        Initial rotor speeds.
+    sensors : SensorSuiteConfig
+    """
+
+    name: str
+    mass: float
+    inertia: np.ndarray
+    facets: tuple
+    residual_dipole: np.ndarray
+    magnetorquer: MagnetorquerConfig | None
+    wheels: tuple
+    wheel_speed0: np.ndarray
+    sensors: SensorSuiteConfig = field(default_factory=SensorSuiteConfig)
+
+    @property
+    def max_dipole(self) -> np.ndarray:
+        """Per-axis dipole limit, A·m² (zeros without magnetorquers)."""
+        if self.magnetorquer is None:
+            return np.zeros(3)
+        return np.asarray(self.magnetorquer.max_dipole, dtype=float)
+
+    @property
+    def mean_area(self) -> float:
+        """Mean projected area over all directions (a quarter of the convex surface), m²."""
+        return sum(f.area for f in self.facets) / 4.0
+
+    def to_spacecraft(self):
+        """The :class:`symbolic.spacecraft.Spacecraft` of this description."""
+        from symbolic import spacecraft as sc
+
+        facets = [
+            sc.Facet(area=f.area, normal=f.normal, center_of_pressure=f.center_of_pressure,
+                     drag_coefficient=f.drag_coefficient, absorbed=f.absorbed,
+                     specular=f.specular, diffuse=f.diffuse)
+            for f in self.facets
+        ]
+        wheels = [
+            sc.Wheel(axis=w.axis, inertia=w.inertia, max_torque=w.max_torque,
+                     max_speed=w.max_speed, name=w.name)
+            for w in self.wheels
+        ]
+        return sc.Spacecraft(mass=self.mass, inertia=np.asarray(self.inertia), facets=facets,
+                             wheels=wheels, max_dipole=self.max_dipole,
+                             residual_dipole=np.asarray(self.residual_dipole))
+
+
+# --- TOML ------------------------------------------------------------------------------
+def _inertia(t: Table) -> np.ndarray:
+    raw = t.data.get("inertia", t.data.get("inertia_kg_m2", t.data.get("inertia_g_cm2")))
+    if isinstance(raw, list) and raw and not isinstance(raw[0], list):
+        j = np.diag(t.vector("inertia", "inertia", positive=True))
+    else:
+        j = t.matrix3("inertia", "inertia")
+    key = next(k for k in ("inertia", "inertia_kg_m2", "inertia_g_cm2") if k in t.data)
+    if not np.allclose(j, j.T, rtol=0, atol=1e-12 * np.abs(j).max()):
+        raise t._err_key(key, "inertia matrix must be symmetric")
+    ev = np.linalg.eigvalsh(j)
+    if ev[0] <= 0:
+        raise t._err_key(key, f"inertia matrix must be positive definite (eigenvalues {ev.tolist()})")
+    if ev[0] + ev[1] < ev[2] * (1 - 1e-9):
+        raise t._err_key(key, f"principal moments {ev.tolist()} violate the triangle inequality")
+    return j
+
+
+def _surface(t: Table | None, defaults: dict) -> dict:
+    if t is None:
+        return dict(defaults)
+    out = {
+        "drag_coefficient": t.number("drag_coefficient", default=defaults["drag_coefficient"], positive=True),
+        "absorbed": t.number("absorbed", default=defaults["absorbed"], min=0.0, max=1.0),
+        "specular": t.number("specular", default=defaults["specular"], min=0.0, max=1.0),
+        "diffuse": t.number("diffuse", default=defaults["diffuse"], min=0.0, max=1.0),
+    }
+    total = out["absorbed"] + out["specular"] + out["diffuse"]
+    if abs(total - 1.0) > 1e-6:
+        raise t.error("absorbed", f"absorbed + specular + diffuse must be 1, got {total:g}")
+    return out
+
+
+_SURFACE = {"drag_coefficient": 2.2, "absorbed": 0.6, "specular": 0.1, "diffuse": 0.3}
+
+
+def _facets(t: Table, com: np.ndarray) -> tuple[FacetConfig, ...]:
+    box = t.table("box")
+    listed = t.tables("facets")
+    if (box is None) == (not listed):
+        raise t.error("box", "give exactly one of [spacecraft.box] or [[spacecraft.facets]]")
+    if box is not None:
+        size = box.vector("size", "length", positive=True)
+        surf = _surface(box, _SURFACE)
+        box.finish()
+        return box_facets(size, com, **surf)
+    out = []
+    for f in listed:
+        out.append(FacetConfig(
+            area=f.number("area", "area", positive=True),
+            normal=tuple(f.vector("normal", unit_norm=True)),
+            center_of_pressure=tuple(f.vector("center_of_pressure", "length")),
+            **_surface(f, _SURFACE),
+        ))
+        f.finish()
+    return tuple(out)
+
+
+def _magnetorquer(t: Table | None, fsw_period: float) -> MagnetorquerConfig | None:
+    if t is None:
+        return None
+    cfg = MagnetorquerConfig(
+        max_dipole=tuple(t.vector("max_dipole", "dipole", positive=True, scalar_ok=True)),
+        pwm_levels=int(t.number("pwm_levels", default=0, nonneg=True, integer=True)),
+        time_sharing=t.boolean("time_sharing", default=True),
+        off_time=t.number("off_time", "time", default=0.05, nonneg=True),
+    )
+    if cfg.time_sharing and cfg.off_time >= fsw_period:
+        raise t.error("off_time", f"must be shorter than the flight-software period {fsw_period} s")
+    t.finish()
+    return cfg
+
+
+def _wheels(t: Table) -> tuple[tuple[WheelConfig, ...], np.ndarray]:
+    wheels, speeds = [], []
+    for i, w in enumerate(t.tables("wheels")):
+        wheels.append(WheelConfig(
+            axis=tuple(w.vector("axis", unit_norm=True)),
+            inertia=w.number("inertia", "inertia", positive=True),
+            max_torque=w.number("max_torque", "torque", positive=True),
+            max_speed=w.number("max_speed", "rate", positive=True),
+            viscous_friction=w.number("viscous_friction", "viscous", default=0.0, nonneg=True),
+            coulomb_friction=w.number("coulomb_friction", "torque", default=0.0, nonneg=True),
+            time_constant=w.number("time_constant", "time", default=0.0, nonneg=True),
+            name=w.string("name", default=f"wheel{i}"),
+        ))
+        speeds.append(w.number("initial_speed", "rate", default=0.0))
+        if abs(speeds[-1]) > wheels[-1].max_speed:
+            raise w.error("initial_speed", "exceeds max_speed")
+        w.finish()
+    return tuple(wheels), np.array(speeds, dtype=float)
+
+
+def _sensors(t: Table | None) -> SensorSuiteConfig:
+    if t is None:
+        return SensorSuiteConfig()
+    out = {}
+    g = t.table("gyro")
+    if g is not None:
+        out["gyro"] = GyroConfig(
+            rate=g.number("rate", "frequency", positive=True),
+            bias=tuple(g.vector("bias", "rate", default=(0, 0, 0))),
+            arw=g.number("arw", "arw", default=0.0, nonneg=True),
+            rrw=g.number("rrw", "rrw", default=0.0, nonneg=True),
+            bias_instability=g.number("bias_instability", "rate", default=0.0, nonneg=True),
+            bias_correlation_time=g.number("bias_correlation_time", "time", default=300.0, positive=True),
+            scale_factor=tuple(g.vector("scale_factor", "ppm", default=(0, 0, 0), scalar_ok=True)),
+            misalignment=tuple(g.vector("misalignment", "angle", default=(0, 0, 0))),
+            range=g.number("range", "rate", default=math.inf, positive=True),
+            resolution=g.number("resolution", "rate", default=0.0, nonneg=True),
+        )
+        g.finish()
+    m = t.table("magnetometer")
+    if m is not None:
+        out["magnetometer"] = MagnetometerConfig(
+            rate=m.number("rate", "frequency", positive=True),
+            noise=m.number("noise", "field", default=0.0, nonneg=True),
+            bias=tuple(m.vector("bias", "field", default=(0, 0, 0))),
+            scale_factor=tuple(m.vector("scale_factor", "ppm", default=(0, 0, 0), scalar_ok=True)),
+            misalignment=tuple(m.vector("misalignment", "angle", default=(0, 0, 0))),
+            range=m.number("range", "field", default=math.inf, positive=True),
+            resolution=m.number("resolution", "field", default=0.0, nonneg=True),
+            torquer_coupling=m.number("torquer_coupling", "coupling", default=0.0),
+        )
+        m.finish()
+    c = t.table("sun_sensors")
+    if c is not None:
+        normals = c.raw("normals", default=None)
+        if normals is None:
+            normals = CoarseSunSensorConfig.normals
+        elif not (isinstance(normals, list) and normals and all(
+                isinstance(n, list) and len(n) == 3 for n in normals)):
+            raise c.error("normals", f"expected a list of [x, y, z] normals, got {normals!r}")
+        nrm = np.asarray(normals, dtype=float)
+        if np.any(np.linalg.norm(nrm, axis=1) == 0):
+            raise c.error("normals", "a normal is the zero vector")
+        out["sun_sensors"] = CoarseSunSensorConfig(
+            rate=c.number("rate", "frequency", positive=True),
+            normals=tuple(map(tuple, nrm / np.linalg.norm(nrm, axis=1, keepdims=True))),
+            fov=c.number("fov", "angle", default=math.radians(80.0), positive=True, max=math.pi / 2),
+            scale=c.number("scale", default=1.0, positive=True),
+            noise=c.number("noise", default=0.0, nonneg=True),
+            resolution=c.number("resolution", default=0.0, nonneg=True),
+            albedo=c.boolean("albedo", default=True),
+        )
+        c.finish()
+    f = t.table("fine_sun_sensor")
+    if f is not None:
+        out["fine_sun_sensor"] = FineSunSensorConfig(
+            rate=f.number("rate", "frequency", positive=True),
+            boresight=tuple(f.vector("boresight", unit_norm=True)),
+            x_axis=tuple(f.vector("x_axis", default=(1, 0, 0))),
+            fov=f.number("fov", "angle", default=math.radians(60.0), positive=True, max=math.pi / 2),
+            noise=f.number("noise", "angle", default=math.radians(0.1), nonneg=True),
+            min_illumination=f.number("min_illumination", default=0.5, min=0.0, max=1.0),
+        )
+        f.finish()
+    s = t.table("star_tracker")
+    if s is not None:
+        out["star_tracker"] = StarTrackerConfig(
+            rate=s.number("rate", "frequency", positive=True),
+            boresight=tuple(s.vector("boresight", unit_norm=True)),
+            x_axis=tuple(s.vector("x_axis", default=(1, 0, 0))),
+            noise_cross=s.number("noise_cross", "angle", default=math.radians(5 / 3600), nonneg=True),
+            noise_about=s.number("noise_about", "angle", default=math.radians(40 / 3600), nonneg=True),
+            sun_exclusion=s.number("sun_exclusion", "angle", default=math.radians(45.0), nonneg=True),
+            earth_exclusion=s.number("earth_exclusion", "angle", default=math.radians(20.0), nonneg=True),
+            moon_exclusion=s.number("moon_exclusion", "angle", default=math.radians(10.0), nonneg=True),
+        )
+        s.finish()
+    p = t.table("gps")
+    if p is not None:
+        out["gps"] = GPSConfig(
+            rate=p.number("rate", "frequency", positive=True),
+            position_noise=p.number("position_noise", "length", default=10.0, nonneg=True),
+            velocity_noise=p.number("velocity_noise", "velocity", default=0.1, nonneg=True),
+        )
+        p.finish()
+    t.finish()
+    return SensorSuiteConfig(**out)
+
+
+def spacecraft_from_table(t: Table, fsw_period: float) -> SpacecraftConfig:
+    """Read ``[spacecraft]`` (see docs/scenario.md); errors name the key and the file."""
+    com = t.vector("center_of_mass", "length", default=(0.0, 0.0, 0.0))
+    wheels, speeds = _wheels(t)
+    cfg = SpacecraftConfig(
+        name=t.string("name", default="spacecraft"),
+        mass=t.number("mass", "mass", positive=True),
+        inertia=_inertia(t),
+        facets=_facets(t, com),
+        residual_dipole=t.vector("residual_dipole", "dipole", default=(0.0, 0.0, 0.0)),
+        magnetorquer=_magnetorquer(t.table("magnetorquer"), fsw_period),
+        wheels=wheels,
+        wheel_speed0=speeds,
+        sensors=_sensors(t.table("sensors")),
+    )
+    t.finish()
+    return cfg
+
+
+__all__ += ["ScenarioError"]
