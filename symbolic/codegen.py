@@ -1,0 +1,177 @@
+"""C code generation of a :class:`~symbolic.model.SpacecraftModel` into a cached shared library.
+
+The hot functions are generated into one C file by ``casadi.CodeGenerator``, compiled with
+the system C compiler (``$CC``, else ``gcc``, else ``cc``) and loaded back with
+``casadi.external``, so the compiled functions have exactly the signatures of the
+uncompiled ones. The library is cached on disk under a SHA-256 hash of the generated source,
+the compiler command and the CasADi version; a model that generates the same code reuses
+the library. Cache directory: ``cache_dir``, else ``$LEOSIM_CACHE``, else
+``~/.cache/leosim``. Without a compiler (or if compilation fails) a ``RuntimeWarning``
+is issued and the CasADi virtual-machine functions are returned instead
+(``CompiledModel.compiled`` is then ``False``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pathlib
+import shutil
+import subprocess
+import tempfile
+import warnings
+from dataclasses import dataclass
+
+import casadi as ca
+
+from symbolic.fast import FastFunction
+
+CFLAGS = ("-O2", "-fPIC", "-shared")
+"""Compiler flags of the generated library (part of the cache key)."""
+
+
+def default_cache_dir() -> pathlib.Path:
+    """``$LEOSIM_CACHE`` if set, else ``~/.cache/leosim``."""
+    env = os.environ.get("LEOSIM_CACHE")
+    return pathlib.Path(env) if env else pathlib.Path.home() / ".cache" / "leosim"
+
+
+def find_compiler() -> str | None:
+    """Path of the C compiler to use (``$CC``, ``gcc``, ``cc``), or ``None``."""
+    for cand in (os.environ.get("CC"), "gcc", "cc"):
+        if cand and shutil.which(cand):
+            return shutil.which(cand)
+    return None
+
+
+@dataclass
+class CompiledModel:
+    """The compiled (or, as a fallback, uncompiled) hot functions of a model.
+
+    Attributes
+    ----------
+    f, torques, df_dx, df_du, error_jacobians : casadi.Function
+        As on :class:`~symbolic.model.SpacecraftModel`.
+    step : casadi.Function or None
+        The RK4 step ``F(x, u, env) -> x_next`` over ``dt`` (when ``dt`` was given).
+    step_jacobians : casadi.Function or None
+        ``(x, u, env) -> (dF_dx, dF_du)`` of that step.
+    rollout : casadi.Function or None
+        ``rollout_steps`` RK4 steps in one call (``mapaccum``), when requested.
+    compiled : bool
+        ``True`` if the functions run from the shared library.
+    library : pathlib.Path or None
+        The shared library.
+    dt : float or None
+    """
+
+    f: ca.Function
+    torques: ca.Function
+    df_dx: ca.Function
+    df_du: ca.Function
+    error_jacobians: ca.Function
+    step: ca.Function | None
+    step_jacobians: ca.Function | None
+    rollout: ca.Function | None
+    compiled: bool
+    library: pathlib.Path | None
+    dt: float | None
+
+    def fast(self, name: str, copy: bool = True) -> FastFunction:
+        """A :class:`~symbolic.fast.FastFunction` of the function ``name`` (e.g. ``"step"``)."""
+        fn = getattr(self, name, None)
+        if not isinstance(fn, ca.Function):
+            raise ValueError(f"no compiled function {name!r} (was dt / rollout_steps given?)")
+        return FastFunction(fn, copy=copy)
+
+
+def compile_model(model, dt=None, substeps: int = 1, rollout_steps: int | None = None, cache_dir=None):
+    """Generate, compile (cached) and load the hot functions of ``model``.
+
+    Parameters
+    ----------
+    model : SpacecraftModel
+    dt : float, optional
+        RK4 step (s) of ``step``/``step_jacobians``/``rollout``; omitted → those are ``None``.
+    substeps : int
+        RK4 sub-steps per ``dt``.
+    rollout_steps : int, optional
+        Length of the compiled ``rollout`` (needs ``dt``).
+    cache_dir : path-like, optional
+        Where libraries are kept (see the module docstring).
+
+    Returns
+    -------
+    CompiledModel
+    """
+    fns = {
+        "f": model.f,
+        "torques": model.torques,
+        "df_dx": model.df_dx,
+        "df_du": model.df_du,
+        "error_jacobians": model.error_jacobians,
+    }
+    if dt is not None:
+        step = model.discrete(dt, "rk4", substeps)
+        fns["step"] = _renamed(step, "step")
+        fns["step_jacobians"] = _renamed(model.step_jacobians(dt, substeps), "step_jacobians")
+        if rollout_steps is not None:
+            fns["rollout"] = _renamed(model.rollout(dt, rollout_steps, "rk4", substeps), "rollout")
+    elif rollout_steps is not None:
+        raise ValueError("rollout_steps needs dt")
+    fallback = CompiledModel(**_fill(fns), compiled=False, library=None, dt=dt)
+    cc = find_compiler()
+    if cc is None:
+        warnings.warn(
+            "no C compiler found ($CC, gcc, cc); using the CasADi virtual machine",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+        return fallback
+    gen = ca.CodeGenerator("leosim_model.c", {"with_header": False})
+    for fn in fns.values():
+        gen.add(fn)
+    source = gen.dump()
+    key = hashlib.sha256("\n".join([source, cc, *CFLAGS, ca.__version__]).encode()).hexdigest()[:20]
+    cache = pathlib.Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    lib = cache / f"leosim_{key}.so"
+    if not lib.exists():
+        try:
+            _build(source, lib, cc)
+        except (OSError, subprocess.CalledProcessError) as err:
+            detail = getattr(err, "stderr", "") or str(err)
+            warnings.warn(
+                f"compiling the model failed ({detail.strip()[:300]}); using the CasADi virtual machine",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            return fallback
+    loaded = {name: ca.external(name, str(lib)) for name in fns}
+    return CompiledModel(**_fill(loaded), compiled=True, library=lib, dt=dt)
+
+
+def _renamed(fn: ca.Function, name: str) -> ca.Function:
+    """``fn`` under another name (same inputs/outputs), so names are unique in one library."""
+    sym = ca.SX if fn.is_a("SXFunction") else ca.MX
+    args = [sym.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    return ca.Function(name, args, fn.call(args), fn.name_in(), fn.name_out())
+
+
+def _fill(fns: dict) -> dict:
+    return {
+        k: fns.get(k)
+        for k in ("f", "torques", "df_dx", "df_du", "error_jacobians", "step", "step_jacobians", "rollout")
+    }
+
+
+def _build(source: str, lib: pathlib.Path, cc: str) -> None:
+    """Compile ``source`` into ``lib`` atomically (temporary file, then rename)."""
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+        src = pathlib.Path(tmp) / "leosim_model.c"
+        src.write_text(source)
+        out = pathlib.Path(tmp) / lib.name
+        subprocess.run(
+            [cc, *CFLAGS, str(src), "-o", str(out), "-lm"], check=True, capture_output=True, text=True
+        )
+        os.replace(out, lib)

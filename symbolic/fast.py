@@ -1,0 +1,73 @@
+"""Low-overhead numeric calls of a ``casadi.Function`` for hot loops.
+
+A plain ``Function`` call from Python with numpy arguments costs ~20 µs of conversion
+overhead while a small model evaluates in well under a microsecond. :class:`FastFunction`
+binds preallocated numpy buffers to the function once (CasADi's ``Function.buffer()``),
+so a call is a few ``numpy`` copies plus the evaluation.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+
+class FastFunction:
+    """Call a dense-input, dense-output ``casadi.Function`` through preallocated buffers.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        Inputs and outputs must be dense (every leosim model function is).
+    copy : bool
+        Return copies of the outputs (default). With ``copy=False`` the returned arrays are
+        views of internal buffers, overwritten by the next call: fastest, for callers that
+        consume the result at once.
+
+    Notes
+    -----
+    Inputs are 1-D arrays (or anything reshapeable) with the input's number of elements,
+    column-major for matrices. A vector output of size n comes back with shape (n,), a
+    matrix output with shape (rows, cols). One output is returned bare, several as a tuple.
+    Not thread-safe (one set of buffers per instance).
+    """
+
+    def __init__(self, function: ca.Function, copy: bool = True):
+        if not isinstance(function, ca.Function):
+            raise TypeError(f"function={function!r} is not a casadi.Function")
+        for i in range(function.n_in()):
+            if not function.sparsity_in(i).is_dense():
+                raise ValueError(f"{function.name()}: input {function.name_in(i)!r} is not dense")
+        for i in range(function.n_out()):
+            if not function.sparsity_out(i).is_dense():
+                raise ValueError(f"{function.name()}: output {function.name_out(i)!r} is not dense")
+        self.function = function
+        self.copy = bool(copy)
+        self.name = function.name()
+        self._buffer, self._trigger = function.buffer()
+        self._in = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
+        self._out_flat = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
+        self._out = []
+        for i, flat in enumerate(self._out_flat):
+            r, c = function.size_out(i)
+            self._out.append(flat if c == 1 or r == 1 else flat.reshape(c, r).T)
+        for i, a in enumerate(self._in):
+            self._buffer.set_arg(i, memoryview(a))
+        for i, a in enumerate(self._out_flat):
+            self._buffer.set_res(i, memoryview(a))
+        self._sizes = [a.size for a in self._in]
+
+    def __call__(self, *args):
+        if len(args) != len(self._in):
+            raise TypeError(f"{self.name}: expected {len(self._in)} arguments, got {len(args)}")
+        for k, (buf, a) in enumerate(zip(self._in, args, strict=True)):
+            a = np.asarray(a, dtype=float)
+            if a.size != buf.size:
+                raise ValueError(
+                    f"{self.name}: input {self.function.name_in(k)!r} expected {buf.size} elements, "
+                    f"got shape {a.shape}"
+                )
+            buf[:] = a.reshape(-1, order="F") if a.ndim > 1 else a
+        self._trigger()
+        out = [o.copy() for o in self._out] if self.copy else self._out
+        return out[0] if len(out) == 1 else tuple(out)
