@@ -1,0 +1,384 @@
+"""Atmospheric density models and the co-rotating atmosphere's relative velocity.
+
+Three models share one call, ``model.density(r_gcrf, jd_utc) -> rho`` (kg/m³, shape (N,)):
+
+* :class:`Exponential` — Vallado's piecewise exponential atmosphere (Table 8-4), 0–1000 km,
+  a function of height only; above 1000 km the last layer (base 1000 km, H = 268 km)
+  continues, as in Vallado's table, whose last band is open-ended.
+* :class:`HarrisPriester` — the modified Harris–Priester model of Montenbruck & Gill
+  (§3.5.2): tabulated minimum (antapex) and maximum (apex) density profiles for mean solar
+  activity, exponential interpolation in height, and the diurnal bulge whose apex lags the
+  Sun by 30° in right ascension at the Sun's declination. Defined 100–1000 km: below
+  100 km it raises ValueError; above 1000 km it returns 0 (as Montenbruck & Gill's code).
+* :class:`NRLMSIS` — NRLMSIS 2.1 (or 2.0, or NRLMSISE-00) through the optional ``pymsis``
+  package (``pip install leosim[msis]``), at fixed or per-instant solar and geomagnetic
+  indices. No ceiling: MSIS models the exosphere and ``pymsis`` evaluates it at any height
+  (its empirical basis ends near 1000 km).
+
+Heights are geodetic, above the WGS-84 ellipsoid, from GCRF through
+:func:`environment.frames.gcrf_to_itrf` (UT1 = UTC unless the caller rotates the positions
+itself) and :func:`environment.frames.itrf_to_geodetic`. Every model raises ValueError,
+naming the height, for a position below the ellipsoid (0 km).
+
+References
+----------
+Vallado, D. A. (2013), *Fundamentals of Astrodynamics and Applications*, 4th ed.,
+Microcosm Press, §8.6, Table 8-4 (exponential atmosphere).
+Montenbruck, O. & Gill, E. (2000), *Satellite Orbits*, Springer, §3.5.2 and its table of
+Harris–Priester coefficients for mean solar activity; Harris, I. & Priester, W. (1962),
+J. Atmos. Sci. 19, 286–301.
+Emmert, J. T. et al. (2021), "NRLMSIS 2.0", Earth Space Sci. 8, e2020EA001321;
+Emmert et al. (2022), NRLMSIS 2.1, JGR Space Phys. 127, e2022JA030896;
+Lucas, G. (pymsis), doi:10.5281/zenodo.5581472.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from environment._checks import as_vectors
+from environment.constants import EARTH_ROTATION_RATE
+from environment.ephemeris import sun_position
+from environment.frames import gcrf_to_itrf, itrf_to_geodetic
+
+__all__ = ["Exponential", "HarrisPriester", "NRLMSIS", "geodetic_of_gcrf", "relative_velocity"]
+
+_KM = 1.0e3
+
+
+def geodetic_of_gcrf(r_gcrf, jd_utc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """WGS-84 geodetic latitude (rad), east longitude (rad) and height (m) of GCRF positions.
+
+    Parameters
+    ----------
+    r_gcrf : array_like, shape (3,) or (N, 3)
+        Positions, m, GCRF.
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC (UT1 = UTC, no polar motion: ≲ 400 m along the equator).
+
+    Returns
+    -------
+    lat, lon, h : numpy.ndarray, shape (N,)
+    """
+    r = as_vectors(r_gcrf, "r_gcrf")
+    r_itrf = np.einsum("...ij,...j->...i", gcrf_to_itrf(jd_utc), r)
+    return itrf_to_geodetic(r_itrf)
+
+
+def _check_height(h: np.ndarray, floor: float = 0.0, model: str = "") -> None:
+    """Raise ValueError naming the lowest height if any is below ``floor`` (m)."""
+    if np.any(h < floor):
+        low = float(np.min(h))
+        where = "below the Earth's surface (0 km)" if floor == 0.0 else (
+            f"below the {model} model's floor of {floor / _KM:g} km"
+        )
+        raise ValueError(f"geodetic height {low / _KM:.3f} km is {where}")
+
+
+# Vallado (2013) Table 8-4: base height h0 (km), nominal density rho0 (kg/m^3), scale height H (km).
+_VALLADO_TABLE = np.array(
+    [
+        [0.0, 1.225, 7.249],
+        [25.0, 3.899e-2, 6.349],
+        [30.0, 1.774e-2, 6.682],
+        [40.0, 3.972e-3, 7.554],
+        [50.0, 1.057e-3, 8.382],
+        [60.0, 3.206e-4, 7.714],
+        [70.0, 8.770e-5, 6.549],
+        [80.0, 1.905e-5, 5.799],
+        [90.0, 3.396e-6, 5.382],
+        [100.0, 5.297e-7, 5.877],
+        [110.0, 9.661e-8, 7.263],
+        [120.0, 2.438e-8, 9.473],
+        [130.0, 8.484e-9, 12.636],
+        [140.0, 3.845e-9, 16.149],
+        [150.0, 2.070e-9, 22.523],
+        [180.0, 5.464e-10, 29.740],
+        [200.0, 2.789e-10, 37.105],
+        [250.0, 7.248e-11, 45.546],
+        [300.0, 2.418e-11, 53.628],
+        [350.0, 9.518e-12, 53.298],
+        [400.0, 3.725e-12, 58.515],
+        [450.0, 1.585e-12, 60.828],
+        [500.0, 6.967e-13, 63.822],
+        [600.0, 1.454e-13, 71.835],
+        [700.0, 3.614e-14, 88.667],
+        [800.0, 1.170e-14, 124.64],
+        [900.0, 5.245e-15, 181.05],
+        [1000.0, 3.019e-15, 268.00],
+    ]
+)
+
+
+class Exponential:
+    """Piecewise exponential atmosphere of Vallado (2013), Table 8-4.
+
+    ρ(h) = ρ0_i · exp(−(h − h0_i)/H_i) in the band h0_i ≤ h < h0_{i+1}; Vallado built the
+    table from the U.S. Standard Atmosphere 1976 (0 km) and CIRA-72 (above 25 km). The bands join to within
+    0.14 % (at 25 km; < 1e-4 elsewhere), so the density can rise by that fraction across a
+    band boundary. Height only: no diurnal, seasonal or solar-activity variation.
+
+    References
+    ----------
+    Vallado, D. A. (2013), *Fundamentals of Astrodynamics and Applications*, 4th ed., §8.6,
+    Table 8-4.
+    """
+
+    table_km = _VALLADO_TABLE
+    """Rows (h0 km, ρ0 kg/m³, H km) of Vallado's Table 8-4."""
+
+    def density_at_height(self, h) -> np.ndarray:
+        """Density, kg/m³, at geodetic height(s) ``h`` (m, ≥ 0; above 1000 km the last band)."""
+        h = np.asarray(h, dtype=float)
+        if not np.all(np.isfinite(h)):
+            raise ValueError("h: contains a NaN or infinite value")
+        _check_height(h)
+        h0, rho0, scale = (self.table_km[:, k] for k in range(3))
+        i = np.searchsorted(h0 * _KM, h, side="right") - 1
+        return rho0[i] * np.exp(-(h - h0[i] * _KM) / (scale[i] * _KM))
+
+    def density(self, r_gcrf, jd_utc) -> np.ndarray:
+        """Density, kg/m³, shape (N,), at GCRF positions (m) and UTC Julian dates."""
+        _, _, h = geodetic_of_gcrf(r_gcrf, jd_utc)
+        return self.density_at_height(h)
+
+    def __repr__(self) -> str:
+        return "Exponential()"
+
+
+# Montenbruck & Gill (2000) §3.5.2, Harris–Priester coefficients for mean solar activity:
+# height (km), antapex ρ_min and apex ρ_max (g/km^3 = 1e-12 kg/m^3).
+_HP_TABLE = np.array(
+    [
+        [100, 497400.0, 497400.0], [120, 24900.0, 24900.0], [130, 8377.0, 8710.0],
+        [140, 3899.0, 4059.0], [150, 2122.0, 2215.0], [160, 1263.0, 1344.0],
+        [170, 800.8, 875.8], [180, 528.3, 601.0], [190, 361.7, 429.7],
+        [200, 255.7, 316.2], [210, 183.9, 239.6], [220, 134.1, 185.3],
+        [230, 99.49, 145.5], [240, 74.88, 115.7], [250, 57.09, 93.08],
+        [260, 44.03, 75.55], [270, 34.30, 61.82], [280, 26.97, 50.95],
+        [290, 21.39, 42.26], [300, 17.08, 35.26], [320, 10.99, 25.11],
+        [340, 7.214, 18.19], [360, 4.824, 13.37], [380, 3.274, 9.955],
+        [400, 2.249, 7.492], [420, 1.558, 5.684], [440, 1.091, 4.355],
+        [460, 0.7701, 3.362], [480, 0.5474, 2.612], [500, 0.3916, 2.042],
+        [520, 0.2819, 1.605], [540, 0.2042, 1.267], [560, 0.1488, 1.005],
+        [580, 0.1092, 0.7997], [600, 0.08070, 0.6390], [620, 0.06012, 0.5123],
+        [640, 0.04519, 0.4121], [660, 0.03430, 0.3325], [680, 0.02632, 0.2691],
+        [700, 0.02043, 0.2185], [720, 0.01607, 0.1779], [740, 0.01281, 0.1452],
+        [760, 0.01036, 0.1190], [780, 0.008496, 0.09776], [800, 0.007069, 0.08059],
+        [840, 0.004680, 0.05741], [880, 0.003200, 0.04210], [920, 0.002210, 0.03130],
+        [960, 0.001560, 0.02360], [1000, 0.001150, 0.01810],
+    ]
+)
+
+
+class HarrisPriester:
+    """Modified Harris–Priester atmosphere (Montenbruck & Gill 2000, §3.5.2).
+
+    ρ = ρ_min(h) + (ρ_max(h) − ρ_min(h)) · cos^n(ψ/2), where ρ_min and ρ_max are interpolated
+    exponentially between the tabulated heights, and ψ is the angle between the position
+    vector and the apex of the diurnal bulge: right ascension of the Sun + ``lag``,
+    declination of the Sun. cos^n(ψ/2) = ((1 + cos ψ)/2)^(n/2).
+
+    Parameters
+    ----------
+    n : float
+        Exponent of the bulge term: 2 for low-inclination orbits, up to 6 for polar ones
+        (Montenbruck & Gill). Must be positive.
+    lag_deg : float
+        Lag of the bulge apex behind the Sun in right ascension, degrees (30° standard).
+    table : array_like, shape (M, 3), optional
+        Rows (height km, ρ_min, ρ_max in g/km³ = 1e-12 kg/m³), heights increasing: e.g. a
+        table for another solar-flux level. Default: Montenbruck & Gill's table for mean
+        solar activity (F10.7 ≈ 150), 100–1000 km. Only that table ships with leosim.
+
+    Notes
+    -----
+    The Sun comes from the low-precision ephemeris (0.01°, irrelevant at this model's
+    accuracy). Right ascensions are measured about the GCRF z axis rather than the true
+    pole of date (≤ 0.25° apart over 1990–2040), changing cos ψ by < 5e-3. Heights are
+    geodetic (WGS-84), as in Montenbruck & Gill's implementation.
+
+    References
+    ----------
+    Montenbruck, O. & Gill, E. (2000), *Satellite Orbits*, §3.5.2.
+    Harris, I. & Priester, W. (1962), J. Atmos. Sci. 19, 286.
+    """
+
+    def __init__(self, n: float = 2.0, lag_deg: float = 30.0, table=None):
+        n = float(n)
+        if not (np.isfinite(n) and n > 0.0):
+            raise ValueError(f"n={n!r}: the bulge exponent must be positive (2 to 6)")
+        self.n = n
+        self.lag = np.radians(float(lag_deg))
+        tab = _HP_TABLE if table is None else np.asarray(table, dtype=float)
+        if tab.ndim != 2 or tab.shape[1] != 3 or tab.shape[0] < 2:
+            raise ValueError(f"table: expected rows (h km, rho_min, rho_max), got shape {tab.shape}")
+        if np.any(np.diff(tab[:, 0]) <= 0.0) or np.any(tab[:, 1:] <= 0.0) or np.any(tab[:, 1] > tab[:, 2]):
+            raise ValueError("table: heights must increase and 0 < rho_min <= rho_max in every row")
+        self._h = tab[:, 0] * _KM
+        self._rho = tab[:, 1:] * 1.0e-12  # g/km^3 -> kg/m^3
+        # Scale heights of each band for (min, max): H_i = (h_{i+1} − h_i) / ln(ρ_i / ρ_{i+1}).
+        self._scale = np.diff(self._h)[:, None] / np.log(self._rho[:-1] / self._rho[1:])
+
+    @property
+    def floor(self) -> float:
+        """Lowest height of the table, m (100 km by default)."""
+        return float(self._h[0])
+
+    @property
+    def ceiling(self) -> float:
+        """Highest height of the table, m (1000 km by default); the density above it is 0."""
+        return float(self._h[-1])
+
+    def apex_direction(self, jd_utc) -> np.ndarray:
+        """Unit vector(s) to the apex of the diurnal bulge, GCRF, shape (..., 3)."""
+        s = sun_position(jd_utc, low_precision=True)
+        ra = np.arctan2(s[..., 1], s[..., 0]) + self.lag
+        dec = np.arctan2(s[..., 2], np.hypot(s[..., 0], s[..., 1]))
+        return np.stack([np.cos(dec) * np.cos(ra), np.cos(dec) * np.sin(ra), np.sin(dec)], axis=-1)
+
+    def _profiles(self, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ρ_min, ρ_max) at heights h within [floor, ceiling], kg/m³."""
+        i = np.clip(np.searchsorted(self._h, h, side="right") - 1, 0, self._h.size - 2)
+        decay = np.exp(-(h - self._h[i])[..., None] / self._scale[i])
+        rho = self._rho[i] * decay
+        return rho[..., 0], rho[..., 1]
+
+    def density(self, r_gcrf, jd_utc) -> np.ndarray:
+        """Density, kg/m³, shape (N,), at GCRF positions (m) and UTC Julian dates.
+
+        Raises
+        ------
+        ValueError
+            For a height below 100 km (the table's floor, naming the height) or below 0 km.
+        """
+        r = as_vectors(r_gcrf, "r_gcrf")
+        _, _, h = geodetic_of_gcrf(r, jd_utc)
+        _check_height(h)
+        _check_height(h, self.floor, "Harris-Priester")
+        rho_min, rho_max = self._profiles(np.minimum(h, self.ceiling))
+        cos_psi = np.sum(r * self.apex_direction(jd_utc), axis=-1) / np.linalg.norm(r, axis=-1)
+        bulge = np.maximum(0.5 * (1.0 + cos_psi), 0.0) ** (0.5 * self.n)
+        rho = rho_min + (rho_max - rho_min) * bulge
+        return np.where(h > self.ceiling, 0.0, rho)
+
+    def __repr__(self) -> str:
+        return f"HarrisPriester(n={self.n:g}, lag_deg={np.degrees(self.lag):g})"
+
+
+class NRLMSIS:
+    """NRLMSIS empirical atmosphere through ``pymsis`` (the optional ``msis`` extra).
+
+    Parameters
+    ----------
+    f107 : float or array_like, shape (N,)
+        Daily F10.7 solar flux of the previous day, sfu (1e-22 W m⁻² Hz⁻¹).
+    f107a : float or array_like, shape (N,)
+        81-day centred mean of F10.7, sfu.
+    ap : float or array_like, shape (N,)
+        Daily geomagnetic Ap index (the 3-hour history is set to the same value).
+    version : {2.1, 2.0, 0}
+        NRLMSIS 2.1 (default), 2.0, or NRLMSISE-00 (0).
+
+    Raises
+    ------
+    ImportError
+        If ``pymsis`` is not installed.
+
+    Notes
+    -----
+    ``density`` returns the total mass density as pymsis gives it (``Variable.MASS_DENSITY``).
+    Array-valued indices must match the number of positions.
+
+    References
+    ----------
+    Emmert, J. T. et al. (2021), Earth Space Sci. 8, e2020EA001321 (NRLMSIS 2.0);
+    Emmert et al. (2022), JGR Space Phys. 127, e2022JA030896 (2.1); pymsis (G. Lucas).
+    """
+
+    _VERSIONS = (2.1, 2.0, 0.0)
+
+    def __init__(self, f107=150.0, f107a=150.0, ap=4.0, version: float = 2.1):
+        try:
+            import pymsis
+        except ImportError:
+            raise ImportError(
+                "NRLMSIS needs the optional package pymsis: pip install 'leosim[msis]' "
+                "(or pip install pymsis)"
+            ) from None
+        self._pymsis = pymsis
+        if float(version) not in self._VERSIONS:
+            raise ValueError(f"version={version!r}: expected one of 2.1, 2.0 or 0 (NRLMSISE-00)")
+        self.version = 0 if float(version) == 0.0 else float(version)
+        self.f107 = self._index(f107, "f107", 0.0, 1000.0)
+        self.f107a = self._index(f107a, "f107a", 0.0, 1000.0)
+        self.ap = self._index(ap, "ap", 0.0, 400.0)
+
+    @staticmethod
+    def _index(value, name: str, lo: float, hi: float) -> np.ndarray:
+        v = np.asarray(value, dtype=float)
+        if v.ndim > 1 or not np.all(np.isfinite(v)) or np.any((v < lo) | (v > hi)):
+            raise ValueError(f"{name}={value!r}: expected a scalar or (N,) array within [{lo:g}, {hi:g}]")
+        return v
+
+    def density(self, r_gcrf, jd_utc) -> np.ndarray:
+        """Total mass density, kg/m³, shape (N,), at GCRF positions (m) and UTC Julian dates."""
+        lat, lon, h = geodetic_of_gcrf(r_gcrf, jd_utc)
+        _check_height(h)
+        shape = np.shape(h)
+        lat, lon, h = np.atleast_1d(lat, lon, h)
+        n = h.size
+        jd = np.broadcast_to(np.asarray(jd_utc, dtype=float), h.shape)
+        # Unix-epoch microseconds (UTC, the day of a leap second counted as 86400 s).
+        dates = ((jd - 2440587.5) * 86400.0e6).astype("int64").astype("datetime64[us]")
+        try:
+            f107, f107a, ap = (np.broadcast_to(v, (n,)) for v in (self.f107, self.f107a, self.ap))
+        except ValueError:
+            raise ValueError(
+                f"NRLMSIS indices of shapes {self.f107.shape}, {self.f107a.shape}, {self.ap.shape} "
+                f"do not match {n} positions"
+            ) from None
+        aps = np.repeat(ap[:, None], 7, axis=1)
+        out = self._pymsis.calculate(
+            dates, np.degrees(lon), np.degrees(lat), h / _KM, f107, f107a, aps, version=self.version
+        )
+        rho = np.asarray(out, dtype=float).reshape(n, -1)[:, 0]
+        return rho.reshape(shape)
+
+    def __repr__(self) -> str:
+        return f"NRLMSIS(version={self.version})"
+
+
+def relative_velocity(r_gcrf, v_gcrf, jd_utc=None) -> np.ndarray:
+    """Velocity relative to an atmosphere co-rotating with the Earth, m/s, GCRF axes.
+
+    v_rel = v − ω⊕ × r, with |ω⊕| = 7.292115e-5 rad/s.
+
+    Parameters
+    ----------
+    r_gcrf, v_gcrf : array_like, shape (3,) or (N, 3)
+        Position (m) and inertial velocity (m/s), GCRF.
+    jd_utc : float or array_like, optional
+        If given, ω⊕ points along the Earth's rotation axis of date (the ITRF z axis in
+        GCRF from :func:`environment.frames.gcrf_to_itrf`); the result then agrees with
+        the Earth-fixed velocity of :func:`environment.frames.gcrf_to_itrf_state` to
+        < 1e-6 relative. If omitted, ω⊕ is along the GCRF z axis: the true pole is ≤ 0.25°
+        away in 1990–2040 (precession), which misplaces ω⊕ × r by ≤ 2 m/s, ≤ 3e-4 of the
+        orbital speed — negligible beside the uncertainty of any density model.
+
+    Returns
+    -------
+    numpy.ndarray, shape like the inputs
+        Velocity relative to the atmosphere (winds neglected), m/s, GCRF axes.
+
+    References
+    ----------
+    Vallado (2013), §8.6; Montenbruck & Gill (2000), §3.5.
+    """
+    r = as_vectors(r_gcrf, "r_gcrf")
+    v = as_vectors(v_gcrf, "v_gcrf")
+    if jd_utc is None:
+        axis = np.array([0.0, 0.0, 1.0])
+    else:
+        axis = gcrf_to_itrf(jd_utc)[..., 2, :]
+    return v - np.cross(EARTH_ROTATION_RATE * axis, r)
