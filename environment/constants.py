@@ -50,6 +50,12 @@ R_EARTH = WGS84_A
 """Default Earth equatorial radius used by leosim (WGS-84), m."""
 R_EARTH_MEAN = 6371008.8
 """IUGG mean Earth radius R1 (Moritz, Geodetic Reference System 1980), m."""
+IGRF_RADIUS = 6371200.0
+"""Reference radius a of the IGRF spherical-harmonic expansion (Alken et al. 2021, EPS 73, 49), m."""
+R_CORE = 3480000.0
+"""Radius of the Earth's core-mantle boundary (PREM: Dziewonski & Anderson 1981, PEPI 25, 297), m."""
+MU_0 = 1.25663706212e-6
+"""Vacuum magnetic permeability (CODATA 2018), N/A^2."""
 
 # --- Astronomical constants (IAU 2012 Resolution B2; IAU 2015 Resolution B3; DE430) -------
 AU = 149597870700.0
