@@ -36,8 +36,8 @@ def _field(line: str, lineno: int, c0: int, c1: int, name: str) -> str:
 def _number(text: str, lineno: int, c0: int, c1: int, name: str, kind=float):
     s = text.strip()
     try:
-        if not s:
-            raise ValueError
+        if not s or "_" in s or (kind is int and not s.isdigit()):
+            raise ValueError  # Python's int()/float() would accept '1_0' and signs
         value = kind(s)
     except ValueError:
         raise TLEError(f"line {lineno}, cols {c0}-{c1} ({name}): {text!r} is not a number") from None
