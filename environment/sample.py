@@ -213,7 +213,7 @@ def environment_sample(t, r, v, epoch, config: EnvironmentConfig | None = None) 
 def _albedo_model(reflectivity, resolution: float):
     from environment.albedo import Albedo
 
-    return Albedo(reflectivity=reflectivity, resolution=resolution)
+    return Albedo(reflectivity=reflectivity, resolution_deg=resolution)
 
 
 def albedo_irradiance(r, r_sun, jd_utc, normals_gcrf, config: EnvironmentConfig) -> np.ndarray:

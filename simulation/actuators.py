@@ -125,7 +125,8 @@ class Wheels:
     """Motor torque with saturation, speed cut-off, first-order lag, and bearing friction.
 
     The net torque on each rotor over a period, held constant, is
-    ``τ = τ̄_motor − c_v ω_w − c_c sign(ω_w)`` with ``ω_w = h_w/J_w`` at the period start and
+    ``τ = τ̄_motor − c_v ω_w − c_c sign(ω_w)`` with ``ω_w`` the rotor speed relative to the
+    body at the period start and
     ``τ̄_motor`` the period mean of the lagged motor torque
     ``τ_m(t) = τ_c + (τ_m0 − τ_c) e^{−t/T}``, i.e. ``τ_c + (τ_m0 − τ_c)(T/P)(1 − e^{−P/T})``.
     The friction is capped so it cannot reverse the rotor within one period. A motor
@@ -158,15 +159,12 @@ class Wheels:
     def count(self) -> int:
         return len(self.configs)
 
-    def speed(self, h_w) -> np.ndarray:
-        """Rotor speeds (rad/s) from axial momenta ``h_w`` (N·m·s)."""
-        return np.asarray(h_w, dtype=float) / self.inertia
-
-    def apply(self, tau_cmd, h_w) -> np.ndarray:
+    def apply(self, tau_cmd, speed) -> np.ndarray:
         """Net torque on each rotor (N·m) held over the next period, from the commanded motor
-        torques ``tau_cmd`` (N·m) and the rotor momenta ``h_w`` (N·m·s) at its start."""
+        torques ``tau_cmd`` (N·m) and the rotor speeds relative to the body ``speed`` (rad/s)
+        at its start."""
         cmd = np.clip(np.asarray(tau_cmd, dtype=float), -self.max_torque, self.max_torque)
-        w = self.speed(h_w)
+        w = np.asarray(speed, dtype=float)
         cmd = np.where((np.abs(w) >= self.max_speed) & (cmd * w > 0), 0.0, cmd)
         tau0 = self.motor_torque
         mean_motor = cmd + (tau0 - cmd) * self._mean_w

@@ -24,8 +24,32 @@ from simulation.spacecraft_config import SpacecraftConfig, spacecraft_from_table
 
 __all__ = ["Scenario", "ScenarioError", "OrbitSpec", "FSWSpec", "DISTURBANCES"]
 
-DISTURBANCES = ("gravity_gradient", "aerodynamic", "solar_pressure", "magnetic")
-"""Disturbance torques a scenario can switch on (names of the symbolic model's terms)."""
+DISTURBANCES = ("gravity_gradient", "drag", "srp", "residual_dipole")
+"""Disturbance torques a scenario can switch on (the terms of ``symbolic.model``)."""
+
+_PROPAGATORS = {
+    "kepler": "environment.orbit.kepler:KeplerPropagator",
+    "sgp4": "environment.orbit.sgp4_propagator:SGP4Propagator",
+}
+"""Where the propagators live when ``environment.orbit.PROPAGATORS`` is not available."""
+
+
+def _propagator_class(name: str):
+    import importlib
+
+    from environment import orbit
+
+    registry = getattr(orbit, "PROPAGATORS", None)
+    if registry is not None and name in registry:
+        return registry[name]
+    known = sorted(set(registry or ()) | set(_PROPAGATORS))
+    if name not in _PROPAGATORS:
+        raise ScenarioError(f"orbit.propagator: unknown propagator {name!r}; available: {', '.join(known)}")
+    mod, _, cls = _PROPAGATORS[name].partition(":")
+    try:
+        return getattr(importlib.import_module(mod), cls)
+    except (ImportError, AttributeError):
+        raise ScenarioError(f"orbit.propagator: {name!r} is not installed in this build") from None
 
 
 @dataclass(frozen=True)
@@ -42,21 +66,17 @@ class OrbitSpec:
 
     def build(self, epoch: Epoch):
         """The propagator object and the offset (s) from its epoch to ``epoch``."""
-        from environment import orbit
+        from environment.orbit import TLE
 
-        registry = getattr(orbit, "PROPAGATORS", {})
-        if self.propagator not in registry:
-            raise ScenarioError(f"orbit.propagator: unknown propagator {self.propagator!r}; "
-                                f"available: {', '.join(sorted(registry)) or 'none'}")
-        cls = registry[self.propagator]
+        cls = _propagator_class(self.propagator)
         if self.tle is not None:
-            prop = cls.from_tle(orbit.TLE.from_lines(*self.tle))
+            prop = cls.from_tle(TLE.from_lines(*self.tle))
         else:
-            from environment.orbit.elements import keplerian_to_cartesian
-
+            if not hasattr(cls, "from_elements"):
+                raise ScenarioError(f"orbit.propagator: {self.propagator!r} needs a TLE, not elements")
             el = self.elements
-            r, v = keplerian_to_cartesian(el["a"], el["e"], el["i"], el["raan"], el["argp"], el["nu"])
-            prop = cls.from_state(np.asarray(r), np.asarray(v), epoch)
+            prop = cls.from_elements(el["a"], el["e"], el["i"], el["raan"], el["argp"], nu=el["nu"],
+                                     epoch=epoch)
         return prop, prop.epoch.seconds_until(epoch)
 
     def mean_motion(self) -> float:
