@@ -1,0 +1,176 @@
+"""Propagate a NORAD two-line element set and write a GCRF ephemeris.
+
+``leosim propagate --tle FILE [--sat N] --propagator NAME --span 6d --step 60s --out FILE
+[--format csv|oem] [--start ISO]``
+
+CSV output has one header line,
+``utc,t_s,x_gcrf_m,y_gcrf_m,z_gcrf_m,vx_gcrf_m_s,vy_gcrf_m_s,vz_gcrf_m_s``: the UTC instant
+(ISO 8601), seconds since the first row, position (m) and velocity (m/s) in GCRF.
+OEM output is a CCSDS Orbit Ephemeris Message, version 2.0, in keyword-value notation
+(KVN): header, one metadata block (REF_FRAME GCRF, TIME_SYSTEM UTC, CENTER_NAME EARTH) and
+data lines ``epoch x y z vx vy vz`` in km and km/s.
+
+References
+----------
+CCSDS 502.0-B-3, *Orbit Data Messages*, Blue Book, 2023 (OEM, §5).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import pathlib
+import re
+
+import erfa
+import numpy as np
+
+from environment.orbit import PROPAGATORS, TLE, get_propagator
+from environment.time import Epoch
+
+HELP = "propagate a TLE with a chosen propagator and write a GCRF ephemeris (CSV or CCSDS OEM)"
+
+_UNITS = {"s": 1.0, "sec": 1.0, "m": 60.0, "min": 60.0, "h": 3600.0, "d": 86400.0}
+_DURATION = re.compile(r"^\s*(\d+(?:\.\d*)?|\.\d+)(?:[eE]([+-]?\d+))?\s*([a-z]*)\s*$")
+
+CSV_HEADER = "utc,t_s,x_gcrf_m,y_gcrf_m,z_gcrf_m,vx_gcrf_m_s,vy_gcrf_m_s,vz_gcrf_m_s"
+
+
+def parse_duration(text: str) -> float:
+    """Seconds in a duration such as ``"6d"``, ``"90m"``, ``"3600s"``, ``"2h"`` or ``"1.5h"``.
+
+    Units: s (or sec), m (or min), h, d; a bare number is seconds.
+
+    Raises
+    ------
+    ValueError
+        For anything else, or a negative or non-finite value, naming the text.
+    """
+    m = _DURATION.match(str(text))
+    if m is None or m[3] not in ("", *_UNITS):
+        raise ValueError(f"duration {text!r}: expected a number and a unit s, m, h or d (e.g. '6d', '60s')")
+    value = float(m[1] + (f"e{m[2]}" if m[2] else "")) * _UNITS.get(m[3], 1.0)
+    if not np.isfinite(value):
+        raise ValueError(f"duration {text!r} is not finite")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--tle", required=True, type=pathlib.Path, help="file of 2- or 3-line element sets")
+    parser.add_argument("--sat", default=None,
+                        help="catalogue number (or satellite name) to use when the file holds several")
+    parser.add_argument("--propagator", default="sgp4", choices=list(PROPAGATORS),
+                        help="propagation theory (default sgp4)")
+    parser.add_argument("--span", default="1d", help="length of the ephemeris, e.g. 6d, 90m (default 1d)")
+    parser.add_argument("--step", default="60s", help="output step, e.g. 60s, 1m (default 60s)")
+    parser.add_argument("--start", default=None,
+                        help="first instant, ISO 8601 UTC (default: the TLE epoch)")
+    parser.add_argument("--format", default=None, choices=["csv", "oem"],
+                        help="output format (default from the file suffix: .oem → oem, else csv)")
+    parser.add_argument("--out", required=True, type=pathlib.Path, help="output file")
+
+
+def select_tle(sets: list[TLE], sat: str | None) -> TLE:
+    """The element set with catalogue number or name ``sat``; the only one if ``sat`` is None.
+
+    Raises
+    ------
+    ValueError
+        If ``sat`` matches nothing, or is None while the file holds several satellites.
+    """
+    if sat is None:
+        if len(sets) > 1:
+            listing = ", ".join(str(s.satnum) for s in sets)
+            raise ValueError(f"the file holds {len(sets)} element sets ({listing}); choose one with --sat")
+        return sets[0]
+    key = sat.strip()
+    for s in sets:
+        by_number = key.isdigit() and int(key) == s.satnum
+        by_alpha5 = key.upper() == s.line1[2:7].strip().upper()
+        if by_number or by_alpha5 or (s.name and key.lower() == s.name.lower()):
+            return s
+    listing = ", ".join(f"{s.satnum}" + (f" ({s.name})" if s.name else "") for s in sets)
+    raise ValueError(f"--sat {sat!r}: no such satellite in the file (it holds {listing})")
+
+
+def iso_utc(epoch: Epoch, t: np.ndarray, digits: int = 6, suffix: str = "Z") -> list[str]:
+    """ISO 8601 UTC strings of the instants ``t`` seconds after ``epoch`` (leap second → :60)."""
+    a, b = epoch.jd_utc_2(np.asarray(t, dtype=float))
+    y, mo, d, hmsf = erfa.d2dtf("UTC", digits, np.atleast_1d(a), np.atleast_1d(b))
+    frac = [f".{f:0{digits}d}" if digits else "" for f in hmsf["f"]]
+    return [
+        f"{yy:04d}-{mm:02d}-{dd:02d}T{h:02d}:{mi:02d}:{s:02d}{fr}{suffix}"
+        for yy, mm, dd, h, mi, s, fr in zip(y, mo, d, hmsf["h"], hmsf["m"], hmsf["s"], frac, strict=True)
+    ]
+
+
+def object_id(intl_designator: str) -> str:
+    """COSPAR identifier 'YYYY-NNNP' from a TLE's international designator ('99008B' → '1999-008B')."""
+    s = intl_designator.strip()
+    if len(s) < 5 or not s[:5].isdigit():
+        return "UNKNOWN"
+    yy = int(s[:2])
+    return f"{1900 + yy if yy >= 57 else 2000 + yy}-{s[2:5]}{s[5:]}"
+
+
+def write_csv(path: pathlib.Path, utc: list[str], t: np.ndarray, r: np.ndarray, v: np.ndarray) -> None:
+    """CSV ephemeris: header :data:`CSV_HEADER`, positions to 1 mm, velocities to 1 µm/s."""
+    rows = [
+        f"{u},{ti:.6f},{x:.3f},{y:.3f},{z:.3f},{vx:.6f},{vy:.6f},{vz:.6f}"
+        for u, ti, (x, y, z), (vx, vy, vz) in zip(utc, t, r, v, strict=True)
+    ]
+    path.write_text(CSV_HEADER + "\n" + "\n".join(rows) + "\n")
+
+
+def write_oem(path: pathlib.Path, tle: TLE, propagator_name: str, utc: list[str],
+              r: np.ndarray, v: np.ndarray) -> None:
+    """CCSDS OEM 2.0 (KVN), GCRF, UTC, km and km/s (to 1 mm and 1 µm/s)."""
+    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S")
+    name = tle.name or f"NORAD {tle.satnum}"
+    head = [
+        "CCSDS_OEM_VERS = 2.0",
+        f"CREATION_DATE = {now}",
+        "ORIGINATOR = LEOSIM",
+        "",
+        "META_START",
+        f"OBJECT_NAME = {name}",
+        f"OBJECT_ID = {object_id(tle.intl_designator)}",
+        "CENTER_NAME = EARTH",
+        "REF_FRAME = GCRF",
+        "TIME_SYSTEM = UTC",
+        f"START_TIME = {utc[0]}",
+        f"STOP_TIME = {utc[-1]}",
+        "META_STOP",
+        "",
+        f"COMMENT {propagator_name} propagation of the TLE of catalogue number {tle.satnum}, "
+        f"epoch {tle.epoch.isoformat()}",
+    ]
+    km, kms = r / 1e3, v / 1e3
+    rows = [
+        f"{u} {x:.6f} {y:.6f} {z:.6f} {vx:.9f} {vy:.9f} {vz:.9f}"
+        for u, (x, y, z), (vx, vy, vz) in zip(utc, km, kms, strict=True)
+    ]
+    path.write_text("\n".join(head + rows) + "\n")
+
+
+def run(args: argparse.Namespace) -> int:
+    span = parse_duration(args.span)
+    step = parse_duration(args.step)
+    if step <= 0.0:
+        raise ValueError(f"--step {args.step!r} must be positive")
+    tle = select_tle(TLE.from_file(args.tle), args.sat)
+    cls = get_propagator(args.propagator)
+    prop = cls.from_tle(tle)
+    start = Epoch(args.start) if args.start else tle.epoch
+    t0 = tle.epoch.seconds_until(start)
+    n = int(np.floor(span / step + 1e-9)) + 1
+    t_rel = step * np.arange(n)
+    r, v = prop.propagate(t0 + t_rel)
+    fmt = args.format or ("oem" if args.out.suffix.lower() == ".oem" else "csv")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    if fmt == "csv":
+        write_csv(args.out, iso_utc(start, t_rel), t_rel, r, v)
+    else:
+        write_oem(args.out, tle, type(prop).__name__, iso_utc(start, t_rel, suffix=""), r, v)
+    print(f"wrote {n} {type(prop).__name__} states of satellite {tle.satnum} (GCRF, {fmt}) to {args.out}")
+    return 0
