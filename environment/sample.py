@@ -124,9 +124,8 @@ class EnvironmentSample:
 
     def as_vector(self) -> np.ndarray:
         """(N, N_ENV) environment input of the CasADi model, in ``ENV_SLOTS`` order."""
-        from symbolic.environment_vector import pack_env
-
         from environment.constants import AU
+        from symbolic.environment_vector import pack_env
 
         return np.asarray(pack_env(r=self.r, v=self.v_rel, b=self.b_gcrf, s=self.sun_gcrf,
                                    nu=self.nu, rho=self.rho, sun_distance_au=self.sun_distance / AU))
@@ -182,7 +181,8 @@ def environment_sample(t, r, v, epoch, config: EnvironmentConfig | None = None) 
     r = np.atleast_2d(as_vectors(r, "r"))
     v = np.atleast_2d(as_vectors(v, "v"))
     if t.ndim != 1 or r.shape != (t.size, 3) or v.shape != (t.size, 3):
-        raise ValueError(f"environment_sample: expected t (N,), r and v (N, 3); got {t.shape}, {r.shape}, {v.shape}")
+        raise ValueError("environment_sample: expected t (N,), r and v (N, 3); "
+                         f"got {t.shape}, {r.shape}, {v.shape}")
     jd = epoch.jd_utc(t)
     r_sun = ephemeris.sun_position(jd)
     to_sun = r_sun - r

@@ -61,7 +61,7 @@ class Magnetorquers:
     def __init__(self, config: MagnetorquerConfig, period: float):
         m = np.asarray(config.max_dipole, dtype=float)
         if m.shape != (3,) or not np.all(m > 0):
-            raise ValueError(f"magnetorquer.max_dipole: expected 3 positive numbers, got {config.max_dipole!r}")
+            raise ValueError(f"magnetorquer.max_dipole: expected 3 positive numbers, got {m.tolist()}")
         if config.pwm_levels < 0:
             raise ValueError(f"magnetorquer.pwm_levels: must be >= 0, got {config.pwm_levels}")
         if config.time_sharing and not 0 <= config.off_time < period:

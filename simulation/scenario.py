@@ -27,29 +27,13 @@ __all__ = ["Scenario", "ScenarioError", "OrbitSpec", "FSWSpec", "DISTURBANCES"]
 DISTURBANCES = ("gravity_gradient", "drag", "srp", "residual_dipole")
 """Disturbance torques a scenario can switch on (the terms of ``symbolic.model``)."""
 
-_PROPAGATORS = {
-    "kepler": "environment.orbit.kepler:KeplerPropagator",
-    "sgp4": "environment.orbit.sgp4_propagator:SGP4Propagator",
-}
-"""Where the propagators live when ``environment.orbit.PROPAGATORS`` is not available."""
-
-
 def _propagator_class(name: str):
-    import importlib
+    from environment.orbit import get_propagator
 
-    from environment import orbit
-
-    registry = getattr(orbit, "PROPAGATORS", None)
-    if registry is not None and name in registry:
-        return registry[name]
-    known = sorted(set(registry or ()) | set(_PROPAGATORS))
-    if name not in _PROPAGATORS:
-        raise ScenarioError(f"orbit.propagator: unknown propagator {name!r}; available: {', '.join(known)}")
-    mod, _, cls = _PROPAGATORS[name].partition(":")
     try:
-        return getattr(importlib.import_module(mod), cls)
-    except (ImportError, AttributeError):
-        raise ScenarioError(f"orbit.propagator: {name!r} is not installed in this build") from None
+        return get_propagator(name)
+    except ValueError as exc:
+        raise ScenarioError(f"orbit.propagator: {exc}") from None
 
 
 @dataclass(frozen=True)

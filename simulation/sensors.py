@@ -244,7 +244,7 @@ class MagnetometerConfig:
 
 
 class Magnetometer:
-    """``b̃ = sat(Q(M b + bias + c·m + σ w))`` in the body frame, tesla (Markley & Crassidis [4]_, sec. 4.2)."""
+    """``b̃ = sat(Q(M b + bias + c·m + σ w))``, body frame, tesla (Markley & Crassidis [4]_, sec. 4.2)."""
 
     def __init__(self, config: MagnetometerConfig, rng: np.random.Generator):
         _check_rate(config.rate, "magnetometer")

@@ -1,0 +1,65 @@
+"""Run a closed-loop attitude simulation and write its results.
+
+With no scenario file, runs the built-in default scenario (an AAUSAT-II-like 1U CubeSat
+detumbling from 10 deg/s for one orbit). Writes ``results.npz`` and ``summary.json`` into
+``--out`` (``results.csv`` with ``--csv``, plots with ``--plots``) and prints a short summary.
+"""
+
+from __future__ import annotations
+
+import sys
+
+HELP = "run a scenario (default: the built-in AAUSAT-II case) and write results"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("scenario", nargs="?", metavar="SCENARIO.toml",
+                        help="scenario file (default: the built-in default scenario)")
+    parser.add_argument("--out", default="leosim-out", metavar="DIR",
+                        help="output directory (default: leosim-out)")
+    parser.add_argument("--plots", action="store_true", help="also write plots (needs matplotlib)")
+    parser.add_argument("--csv", action="store_true", help="also write results.csv")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+    parser.add_argument("--duration", type=float, metavar="S",
+                        help="override the scenario duration, s")
+
+
+def _fmt(x, unit="", digits=3) -> str:
+    return "n/a" if x is None else f"{x:.{digits}g}{unit}"
+
+
+def print_summary(summary: dict, out: str, file=sys.stdout) -> None:
+    """A few lines of a run's summary.json."""
+    s = summary
+    pe, ee = s["pointing_error_deg"], s["estimation_error_deg"]
+    print(f"scenario          {s['scenario']}", file=file)
+    print(f"simulated         {s['sim_duration_s']:.1f} s in {s['wall_time_s']:.2f} s wall "
+          f"(x{s['realtime_factor']:.0f} real time, {s['steps']} flight-software steps)", file=file)
+    print(f"detumbled         {_fmt(s['detumble_time_s'], ' s')} (|w| < {s['detumble_rate_deg_s']:g} deg/s); "
+          f"final rate {s['final_rate_deg_s']:.3f} deg/s", file=file)
+    print(f"pointing error    rms {_fmt(pe['rms'], ' deg')}, p95 {_fmt(pe['p95'], ' deg')}", file=file)
+    print(f"estimation error  rms {_fmt(ee['rms'], ' deg')}, max {_fmt(ee['max'], ' deg')}", file=file)
+    print(f"actuators         max dipole {s['max_dipole_Am2']:.4f} A m^2, "
+          f"max wheel speed {s['max_wheel_speed_rpm']:.1f} rpm", file=file)
+    print(f"results in        {out}", file=file)
+
+
+def run(args) -> int:
+    from simulation.scenario import Scenario
+    from simulation.simulator import run as simulate
+
+    scenario = Scenario.from_toml(args.scenario) if args.scenario else Scenario.default()
+    if args.duration is not None:
+        if not args.duration >= scenario.fsw_period:
+            raise ValueError(f"--duration {args.duration}: must be at least one flight-software "
+                             f"period ({scenario.fsw_period} s)")
+        scenario = scenario.replace(duration=float(args.duration))
+    results = simulate(scenario, progress=not args.quiet)
+    results.save(args.out, csv=args.csv)
+    if args.plots:
+        from simulation.plots import plot_results
+
+        plot_results(results, args.out)
+    if not args.quiet:
+        print_summary(results.summary, args.out)
+    return 0
