@@ -1,0 +1,53 @@
+"""Actuator models: dipole saturation/PWM/duty, wheel limits, friction and motor lag."""
+
+import math
+
+import numpy as np
+import pytest
+
+from simulation.actuators import MagnetorquerConfig, Magnetorquers, WheelConfig, Wheels
+
+
+def test_magnetorquer_saturation_keeps_direction_and_pwm():
+    mtq = Magnetorquers(MagnetorquerConfig(max_dipole=(0.1, 0.1, 0.2), pwm_levels=0, time_sharing=False), 1.0)
+    on, mean = mtq.apply([0.3, -0.15, 0.0])
+    np.testing.assert_allclose(on, [0.1, -0.05, 0.0], rtol=1e-15)  # scaled by 1/3, direction kept
+    np.testing.assert_allclose(mean, on)
+    pwm = Magnetorquers(MagnetorquerConfig(max_dipole=(0.1, 0.1, 0.1), pwm_levels=10, time_sharing=False), 1.0)
+    np.testing.assert_allclose(pwm.apply([0.034, -0.056, 0.0])[0], [0.03, -0.06, 0.0], atol=1e-15)
+
+
+def test_magnetorquer_time_sharing_duty():
+    """Coils off for 0.1 s of a 0.5 s period: the dynamics get 80 % of the dipole."""
+    mtq = Magnetorquers(MagnetorquerConfig(max_dipole=(1, 1, 1), time_sharing=True, off_time=0.1), 0.5)
+    on, mean = mtq.apply([0.5, 0.0, -0.25])
+    np.testing.assert_allclose(mean, 0.8 * on, rtol=1e-15)
+    with pytest.raises(ValueError, match="off_time"):
+        Magnetorquers(MagnetorquerConfig(time_sharing=True, off_time=0.6), 0.5)
+
+
+def test_wheel_torque_limit_speed_cutoff_friction():
+    cfg = WheelConfig(inertia=1e-5, max_torque=1e-3, max_speed=100.0, viscous_friction=1e-7,
+                      coulomb_friction=1e-5)
+    w = Wheels([cfg], 0.1)
+    # saturation, then viscous + Coulomb friction opposing the speed of 50 rad/s
+    np.testing.assert_allclose(w.apply([5e-3], [50.0]), [1e-3 - 1e-7 * 50 - 1e-5], rtol=1e-12)
+    # at max speed the motor cannot push further; only friction acts
+    np.testing.assert_allclose(w.apply([1e-3], [100.0]), [-1e-7 * 100 - 1e-5], rtol=1e-12)
+    # decelerating at max speed is allowed
+    np.testing.assert_allclose(w.apply([-1e-3], [100.0]), [-1e-3 - 1e-5 - 1e-5], rtol=1e-12)
+    # friction cannot reverse a rotor within one period: |τ_f| <= J |ω| / P
+    np.testing.assert_allclose(w.apply([0.0], [1e-3]), [-1e-5 * 1e-3 / 0.1], rtol=1e-12)
+
+
+def test_wheel_motor_lag_mean_matches_integral():
+    """Step command through a first-order lag T = 0.2 s: the held torque over each 0.1 s
+    period equals the exact period mean of τ_c (1 − e^{−t/T}) (to 1e-12 relative)."""
+    T, P, tc = 0.2, 0.1, 1e-3
+    w = Wheels([WheelConfig(inertia=1e-5, max_torque=1e-2, max_speed=1e4, time_constant=T)], P)
+    held = [w.apply([tc], [0.0])[0] for _ in range(20)]
+    t = P * np.arange(21)
+    # exact mean over [t_k, t_k+1] of tc (1 - exp(-t/T)) times P
+    exact = tc * (P + T * (np.exp(-t[1:] / T) - np.exp(-t[:-1] / T)))
+    np.testing.assert_allclose(np.array(held) * P, exact, rtol=1e-12)
+    assert held[-1] == pytest.approx(tc * (1 - math.exp(-2.0 / T) * (math.exp(P / T) - 1) * T / P), rel=1e-12)

@@ -1,0 +1,122 @@
+"""Scenario loading: unit conversion, the built-in default, and errors naming key and file."""
+
+import math
+import textwrap
+
+import numpy as np
+import pytest
+
+from simulation.scenario import Scenario, ScenarioError
+
+TLE = [
+    "1 32788U 08021F   15227.82608814  .00001480  00000-0  15110-3 0  9997",
+    "2 32788  97.6474 275.2739 0011863 204.9398 155.1249 14.92031413395491",
+]
+
+MINIMAL = textwrap.dedent(f"""
+    [scenario]
+    epoch = "2020-01-01T00:00:00Z"
+    duration_min = 2
+    [time]
+    dynamics_step_s = 0.1
+    fsw_rate_hz = 2
+    [orbit]
+    tle = {TLE!r}
+    [environment]
+    atmosphere = "exponential"
+    [spacecraft]
+    mass_kg = 1.0
+    inertia = [0.002, 0.002, 0.002]
+    [spacecraft.box]
+    size_cm = [10, 10, 10]
+    [attitude]
+    rate_deg_s = [1, 2, 3]
+    [flight_software]
+    type = "none"
+""").replace("'", '"')
+
+
+def write(tmp_path, text, name="foo.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_default_scenario_values():
+    """The built-in scenario carries the AAUSAT-II facts converted to SI exactly."""
+    s = Scenario.default()
+    np.testing.assert_allclose(np.diag(s.spacecraft.inertia), [1377e-6, 1623e-6, 1569e-6], rtol=0)
+    np.testing.assert_allclose(s.omega0, np.radians([10.0, 10.0, 10.0]), rtol=1e-15)
+    assert s.dt == 0.1 and s.fsw_period == 1.0 and s.substeps == 10
+    assert s.spacecraft.sensors.sun_sensors.normals[0] == (1.0, 0.0, 0.0)
+    assert len(s.spacecraft.facets) == 6 and s.spacecraft.mass == 0.9
+    # one orbit of the 14.92 rev/day TLE: 86400/14.92031413 s
+    assert s.duration == pytest.approx(86400.0 / 14.92031413, rel=1e-12)
+    assert s.spacecraft.wheels[0].max_speed == pytest.approx(8000 * 2 * math.pi / 60, rel=1e-15)
+    assert s.spacecraft.sensors.magnetometer.noise == pytest.approx(100e-9, rel=1e-15)
+    assert s.epoch.seconds_until("2015-08-15T19:49:34.015296Z") == pytest.approx(0.0, abs=1e-5)
+
+
+def test_minimal_file_and_suffixes(tmp_path):
+    s = Scenario.from_toml(write(tmp_path, MINIMAL))
+    assert s.duration == 120.0 and s.fsw_period == 0.5 and s.log_period == 0.5
+    np.testing.assert_allclose(s.omega0, np.radians([1, 2, 3]))
+    assert s.spacecraft.facets[0].area == pytest.approx(0.01)
+    assert s.environment.atmosphere == "exponential"
+    assert s.disturbances == ("gravity_gradient", "drag", "srp", "residual_dipole")
+    assert s.source == "foo.toml"
+
+
+@pytest.mark.parametrize("change, message", [
+    (("rate_deg_s = [1, 2, 3]", "rate_deg_s = [1, 2]"),
+     "attitude.rate_deg_s: expected 3 numbers, got 2 (in foo.toml)"),
+    (("mass_kg = 1.0", "mass_kg = 1.0\ncolour = 'red'"), "spacecraft.colour: unknown key (in foo.toml)"),
+    (("mass_kg = 1.0", "mass_kg = -1.0"), "spacecraft.mass_kg: must be positive, got -1.0 (in foo.toml)"),
+    (("mass_kg = 1.0", ""), "spacecraft.mass: required key missing"),
+    (("inertia = [0.002, 0.002, 0.002]", "inertia = [0.001, 0.001, 0.003]"),
+     "spacecraft.inertia: principal moments"),
+    (("fsw_rate_hz = 2", "fsw_rate_hz = 3"), "time.fsw_rate: the flight-software period"),
+    (('type = "none"', 'type = "magic"'), "flight_software.type: unknown flight software 'magic'"),
+    (('atmosphere = "exponential"', 'atmosphere = "jacchia"'), "environment.atmosphere: expected one of"),
+    (("[attitude]", "[attitude]\nquaternion = [1, 1, 0, 0]"), "attitude.quaternion: must be a unit quaternion"),
+    (("duration_min = 2", "duration_min = 2\nduration_s = 5"), "scenario.duration: given more than once"),
+    (("size_cm = [10, 10, 10]", "size_cm = [10, 10, 10]\nabsorbed = 0.9"),
+     "spacecraft.box.absorbed: absorbed + specular + diffuse must be 1"),
+])
+def test_errors_name_key_and_file(tmp_path, change, message):
+    text = MINIMAL.replace(*change)
+    assert text != MINIMAL
+    with pytest.raises(ScenarioError) as exc:
+        Scenario.from_toml(write(tmp_path, text))
+    assert message in str(exc.value)
+    assert "foo.toml" in str(exc.value)
+
+
+def test_elements_orbit_and_errors(tmp_path):
+    text = MINIMAL.replace(f"tle = {TLE!r}".replace("'", '"'), textwrap.dedent("""
+        [orbit.elements]
+        altitude_km = 600
+        eccentricity = 0.001
+        inclination_deg = 97.8
+        raan_deg = 10
+        """))
+    s = Scenario.from_toml(write(tmp_path, text))
+    assert s.orbit.propagator == "kepler"
+    assert s.orbit.elements["a"] == pytest.approx(6378137.0 + 600e3)
+    assert s.orbit.inclination() == pytest.approx(math.radians(97.8))
+    bad = text.replace("eccentricity = 0.001", "eccentricity = 1.2")
+    with pytest.raises(ScenarioError, match=r"orbit\.elements\.eccentricity: must be < 1"):
+        Scenario.from_toml(write(tmp_path, bad))
+
+
+def test_bad_toml_and_missing_file(tmp_path):
+    with pytest.raises(ScenarioError, match="foo.toml: not valid TOML"):
+        Scenario.from_toml(write(tmp_path, "[scenario\nname = 1"))
+    with pytest.raises(FileNotFoundError):
+        Scenario.from_toml(tmp_path / "absent.toml")
+
+
+def test_bad_tle_checksum(tmp_path):
+    text = MINIMAL.replace("0  9997", "0  9998")
+    with pytest.raises(ScenarioError, match=r"orbit\.tle: .*checksum"):
+        Scenario.from_toml(write(tmp_path, text))
