@@ -247,6 +247,7 @@ def run(scenario: Scenario, progress: bool = True, flight_software=None) -> Resu
                             v_gcrf=env.v[k], eclipse=bool(env.nu[k] < 0.5))
             meas = Measurements(t, wheel_speed=wheels_speed, reference=ref, **latest)
             cmd = fsw.step(t, meas)
+            _check_commands(cmd, nw, t)
             if mtq is not None:
                 m_on, m_mean = mtq.apply(cmd.dipole)
             else:
@@ -308,6 +309,17 @@ def run(scenario: Scenario, progress: bool = True, flight_software=None) -> Resu
     }
     log["x_final"] = x.copy()
     return Results(log, summarize(log, meta), meta)
+
+
+def _check_commands(cmd, nw: int, t: float) -> None:
+    """Reject commands of the wrong shape or with NaN, naming the field and the time."""
+    for name, n in (("dipole", 3), ("wheel_torque", nw)):
+        a = getattr(cmd, name, None)
+        if np.shape(a) != (n,):
+            raise ValueError(f"flight software at t = {t} s: Commands.{name} must have shape ({n},), "
+                             f"got {np.shape(a)}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"flight software at t = {t} s: Commands.{name} is not finite: {a}")
 
 
 def _torque_names() -> tuple[str, ...]:

@@ -1,0 +1,125 @@
+"""End-to-end checks of the truth simulator.
+
+- torque-free tumbling equals the symbolic model's own RK4 rollout (1e-12) and conserves
+  the inertial angular momentum and the kinetic energy (1e-9 relative, RK4 at 0.1 s);
+- with perfect sensors the flight software receives the truth (1e-15);
+- a seed reproduces a run bit for bit, another seed does not;
+- B-dot flight software reduces the body rate.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from simulation.flight_software import Commands, FlightSoftware
+from simulation.scenario import Scenario
+from simulation.sensors import CoarseSunSensorConfig, GyroConfig, MagnetometerConfig, SensorSuiteConfig
+from simulation.simulator import run
+
+
+def short(duration=30.0, **changes):
+    s = Scenario.default()
+    env = dataclasses.replace(s.environment, albedo=False)
+    return s.replace(duration=duration, environment=env, **changes)
+
+
+class Recorder(FlightSoftware):
+    """Stores every Measurements object and commands nothing."""
+
+    def __init__(self):
+        self.seen = []
+
+    def step(self, t, measurements):
+        self.seen.append(measurements)
+        return self.zero_commands()
+
+
+def test_torque_free_matches_model_rollout_and_conserves_momentum():
+    from symbolic.model import SpacecraftModel
+
+    s = short(60.0, disturbances=(), omega0=np.radians([10.0, -5.0, 3.0]))
+    s = s.replace(spacecraft=dataclasses.replace(s.spacecraft, wheels=(), wheel_speed0=np.zeros(0)))
+    res = run(s, progress=False, flight_software=Recorder())
+    # the symbolic model's own integration over the same 600 steps of 0.1 s
+    sc = s.spacecraft.to_spacecraft()
+    model = SpacecraftModel(sc, disturbances=())
+    roll = model.rollout(s.dt, s.steps * s.substeps)
+    x0 = np.concatenate([s.q0, s.omega0])
+    env = np.tile(res.env[0], (s.steps * s.substeps, 1))  # env does not enter torque-free motion
+    xs = np.asarray(roll(x0, np.zeros((model.nu, s.steps * s.substeps)), env.T)).T
+    ref = xs[s.substeps - 1 :: s.substeps][:-1]  # states at t = 1, 2, ... 59 s
+    np.testing.assert_allclose(res.q[1:], ref[:, 0:4], atol=1e-12)
+    np.testing.assert_allclose(res.omega[1:], ref[:, 4:7], atol=1e-12)
+    # conservation: inertial angular momentum and kinetic energy
+    from symbolic.quaternion import rotate
+
+    J = np.asarray(s.spacecraft.inertia)
+    h_in = np.asarray(rotate(res.q, res.omega @ J.T))
+    np.testing.assert_allclose(h_in, np.broadcast_to(h_in[0], h_in.shape), rtol=0, atol=1e-9 * np.linalg.norm(h_in[0]))
+    energy = 0.5 * np.einsum("ni,ij,nj->n", res.omega, J, res.omega)
+    np.testing.assert_allclose(energy, energy[0], rtol=1e-9)
+
+
+def perfect_sensors():
+    return SensorSuiteConfig(
+        gyro=GyroConfig(rate=1.0),
+        magnetometer=MagnetometerConfig(rate=1.0),
+        sun_sensors=CoarseSunSensorConfig(rate=1.0, albedo=False),
+    )
+
+
+def test_perfect_sensors_give_the_truth():
+    """Ideal gyro, magnetometer and sun sensors: the FSW sees ω, Rᵀ b and max(0, n·Rᵀ ŝ)·ν exactly."""
+    from symbolic.quaternion import rotate_inv
+
+    s = short(20.0)
+    s = s.replace(spacecraft=dataclasses.replace(s.spacecraft, sensors=perfect_sensors()))
+    fsw = Recorder()
+    res = run(s, progress=False, flight_software=fsw)
+    assert len(fsw.seen) == s.steps == len(res.t)
+    gyro = np.array([m.gyro.value for m in fsw.seen])
+    mag = np.array([m.magnetometer.value for m in fsw.seen])
+    css = np.array([m.sun_sensors.value for m in fsw.seen])
+    np.testing.assert_allclose(gyro, res.omega, rtol=0, atol=1e-15)
+    b_b = np.asarray(rotate_inv(res.q, res.env[:, 6:9]))
+    np.testing.assert_allclose(mag, b_b, rtol=1e-12, atol=1e-18)
+    s_b = np.asarray(rotate_inv(res.q, res.env[:, 9:12]))
+    normals = np.asarray(s.spacecraft.sensors.sun_sensors.normals)
+    cosines = s_b @ normals.T
+    lit = np.where(cosines >= math.cos(math.radians(80.0)), cosines, 0.0)
+    expect = lit * res.env[:, 12:13] / res.env[:, 14:15] ** 2
+    np.testing.assert_allclose(css, expect, atol=1e-12)
+    assert all(m.t == t for m, t in zip(fsw.seen, res.t, strict=True))
+    assert all(m.gyro.t == m.t and m.gyro.valid for m in fsw.seen)
+
+
+def test_seed_reproduces_bit_for_bit():
+    s = short(20.0)
+    a = run(s, progress=False)
+    b = run(s, progress=False)
+    c = run(s.replace(seed=s.seed + 1), progress=False)
+    assert a.data.keys() == b.data.keys()
+    for k in a.data:
+        assert np.array_equal(a.data[k], b.data[k], equal_nan=a.data[k].dtype.kind == "f"), k
+    assert not np.array_equal(a.data["gyro"], c.data["gyro"])
+
+
+def test_bdot_reduces_rate():
+    """B-dot from 10 deg/s about each axis: the rate magnitude falls over 10 minutes."""
+    res = run(short(600.0), progress=False)
+    rate = np.degrees(np.linalg.norm(res.omega, axis=1))
+    assert rate[0] == pytest.approx(math.sqrt(3) * 10.0, rel=1e-9)
+    assert rate[-1] < 0.7 * rate[0]
+    assert res.summary["max_dipole_Am2"] <= math.sqrt(3) * 0.1 + 1e-12
+
+
+class BadFSW(FlightSoftware):
+    def step(self, t, measurements):
+        return Commands(np.zeros(2), np.zeros(1))
+
+
+def test_wrong_command_shape_is_reported():
+    with pytest.raises(ValueError, match="dipole"):
+        run(short(5.0), progress=False, flight_software=BadFSW())
