@@ -13,7 +13,8 @@ def test_magnetorquer_saturation_keeps_direction_and_pwm():
     on, mean = mtq.apply([0.3, -0.15, 0.0])
     np.testing.assert_allclose(on, [0.1, -0.05, 0.0], rtol=1e-15)  # scaled by 1/3, direction kept
     np.testing.assert_allclose(mean, on)
-    pwm = Magnetorquers(MagnetorquerConfig(max_dipole=(0.1, 0.1, 0.1), pwm_levels=10, time_sharing=False), 1.0)
+    pwm = Magnetorquers(MagnetorquerConfig(max_dipole=(0.1, 0.1, 0.1), pwm_levels=10, time_sharing=False),
+                        1.0)
     np.testing.assert_allclose(pwm.apply([0.034, -0.056, 0.0])[0], [0.03, -0.06, 0.0], atol=1e-15)
 
 

@@ -57,7 +57,8 @@ def test_torque_free_matches_model_rollout_and_conserves_momentum():
 
     J = np.asarray(s.spacecraft.inertia)
     h_in = np.asarray(rotate(res.q, res.omega @ J.T))
-    np.testing.assert_allclose(h_in, np.broadcast_to(h_in[0], h_in.shape), rtol=0, atol=1e-9 * np.linalg.norm(h_in[0]))
+    np.testing.assert_allclose(h_in, np.broadcast_to(h_in[0], h_in.shape), rtol=0,
+                               atol=1e-9 * np.linalg.norm(h_in[0]))
     energy = 0.5 * np.einsum("ni,ij,nj->n", res.omega, J, res.omega)
     np.testing.assert_allclose(energy, energy[0], rtol=1e-9)
 

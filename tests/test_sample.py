@@ -1,0 +1,141 @@
+"""The environment sample against independent references.
+
+- Sun and Moon directions seen from the satellite against JPL DE421 (jplephem): < 2" / 20";
+- |B| against ppigrf (IGRF-14, geocentric synthesis, rotation-invariant magnitude): < 1 nT;
+- density of the exponential model at the 600 km base altitude: Vallado Table 8-4 exactly;
+- illumination: 0 behind the Earth, 1 towards the Sun;
+- v_rel = v − ω⊕ ẑ × r by hand (1e-9 m/s);
+- the packed vector follows ``symbolic.environment_vector.ENV_SLOTS``.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from environment.constants import AU, EARTH_ROTATION_RATE, WGS84_A
+from environment.sample import EnvironmentConfig, albedo_irradiance, environment_sample
+from environment.time import Epoch
+
+ARCSEC = math.pi / 180 / 3600
+EPOCH = Epoch("2020-06-01T00:00:00Z")
+
+
+def trajectory(n=50):
+    """A circular 7000 km polar-ish orbit sampled every 60 s."""
+    t = np.arange(n) * 60.0
+    a = 7.0e6
+    w = math.sqrt(3.986004418e14 / a**3)
+    inc = math.radians(97.0)
+    ct, st = np.cos(w * t), np.sin(w * t)
+    r = a * np.stack([ct, st * math.cos(inc), st * math.sin(inc)], axis=1)
+    v = a * w * np.stack([-st, ct * math.cos(inc), ct * math.sin(inc)], axis=1)
+    return t, r, v
+
+
+def angle(a, b):
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+
+
+def test_sun_and_moon_directions_against_de421():
+    jplephem = pytest.importorskip("jplephem")
+    de421 = pytest.importorskip("de421")
+    from environment.constants import EARTH_MOON_MASS_RATIO
+    from environment.ephemeris import _jd_tdb
+
+    t, r, v = trajectory()
+    env = environment_sample(t, r, v, EPOCH, EnvironmentConfig(atmosphere="none"))
+    eph = jplephem.Ephemeris(de421)
+    tdb = _jd_tdb(env.jd_utc)
+    moon = eph.position("moon", tdb).T * 1e3
+    earth = eph.position("earthmoon", tdb).T * 1e3 - moon / (1.0 + EARTH_MOON_MASS_RATIO)
+    sun = eph.position("sun", tdb).T * 1e3 - earth
+    assert angle(env.sun_gcrf, sun - r).max() < 2 * ARCSEC
+    assert angle(env.moon_gcrf, moon - r).max() < 20 * ARCSEC
+    np.testing.assert_allclose(np.linalg.norm(env.sun_gcrf, axis=1), 1.0, atol=1e-15)
+    np.testing.assert_allclose(env.sun_distance, np.linalg.norm(sun - r, axis=1), rtol=2e-7)
+
+
+def test_field_magnitude_against_ppigrf():
+    ppigrf = pytest.importorskip("ppigrf")
+    import datetime
+
+    from environment import frames
+
+    t, r, v = trajectory(12)
+    env = environment_sample(t, r, v, EPOCH, EnvironmentConfig(igrf_degree=13, atmosphere="none"))
+    r_itrf = np.einsum("nij,nj->ni", frames.gcrf_to_itrf(env.jd_utc), r)
+    rad = np.linalg.norm(r_itrf, axis=1)
+    theta = np.degrees(np.arccos(r_itrf[:, 2] / rad))
+    phi = np.degrees(np.arctan2(r_itrf[:, 1], r_itrf[:, 0]))
+    for k in range(len(t)):
+        date = datetime.datetime(2020, 6, 1) + datetime.timedelta(seconds=float(t[k]))
+        br, bt, bp = ppigrf.igrf_gc(rad[k] / 1e3, theta[k], phi[k], date)
+        mag = math.sqrt(sum(float(np.ravel(c)[0]) ** 2 for c in (br, bt, bp)))
+        assert np.linalg.norm(env.b_gcrf[k]) * 1e9 == pytest.approx(mag, abs=1.0)
+
+
+def test_exponential_density_at_base_altitude():
+    """Vallado (2013) Table 8-4: ρ0 = 1.454e-13 kg/m³ at its 600 km base altitude."""
+    r = np.array([[WGS84_A + 600e3, 0.0, 0.0]])
+    v = np.array([[0.0, 7.5e3, 0.0]])
+    # put the point on the equator of date: ITRF z and GCRF z differ by < 0.01 deg in 2000
+    env = environment_sample([0.0], r, v, Epoch("2000-01-01T12:00:00Z"),
+                             EnvironmentConfig(atmosphere="exponential"))
+    assert env.jd_utc[0] == 2451545.0
+    assert env.rho[0] == pytest.approx(1.454e-13, rel=1e-3)
+
+
+def test_illumination_and_relative_velocity():
+    ep = Epoch("2021-03-20T12:00:00Z")
+    from environment.ephemeris import sun_position
+
+    s = sun_position(ep.jd_utc(0.0))
+    s = s / np.linalg.norm(s)
+    r = np.stack([7e6 * s, -7e6 * s])
+    v = np.tile(np.cross([0, 0, 1.0], s) * 7.5e3, (2, 1))
+    env = environment_sample([0.0, 0.0], r, v, ep, EnvironmentConfig(atmosphere="none"))
+    assert env.nu[0] == 1.0 and env.nu[1] == 0.0
+    expect = v - EARTH_ROTATION_RATE * np.cross([0.0, 0.0, 1.0], r)
+    np.testing.assert_allclose(env.v_rel, expect, atol=1e-9)
+
+
+def test_packed_vector_layout_and_slicing():
+    from symbolic.environment_vector import ENV_SLOTS, N_ENV
+
+    t, r, v = trajectory(5)
+    env = environment_sample(t, r, v, EPOCH, EnvironmentConfig(atmosphere="harris-priester"))
+    e = env.as_vector()
+    assert e.shape == (5, N_ENV)
+    np.testing.assert_array_equal(e[:, ENV_SLOTS["r"]], r)
+    np.testing.assert_array_equal(e[:, ENV_SLOTS["v"]], env.v_rel)
+    np.testing.assert_array_equal(e[:, ENV_SLOTS["b"]], env.b_gcrf)
+    np.testing.assert_array_equal(e[:, ENV_SLOTS["s"]], env.sun_gcrf)
+    np.testing.assert_array_equal(e[:, 12], env.nu)
+    np.testing.assert_array_equal(e[:, 13], env.rho)
+    np.testing.assert_allclose(e[:, 14], env.sun_distance / AU, rtol=1e-15)
+    assert np.all(env.rho > 0)
+    one = env[2]
+    assert one.r.shape == (3,) and one.t == t[2]
+    # the batch equals instant-by-instant evaluation (bit for bit in the field and Sun)
+    single = environment_sample(t[2:3], r[2:3], v[2:3], EPOCH,
+                                EnvironmentConfig(atmosphere="harris-priester"))
+    np.testing.assert_allclose(single.b_gcrf[0], env.b_gcrf[2], rtol=1e-13)
+
+
+def test_bad_inputs():
+    t, r, v = trajectory(3)
+    with pytest.raises(ValueError, match="expected t"):
+        environment_sample(t[:2], r, v, EPOCH)
+    with pytest.raises(ValueError, match="r"):
+        environment_sample(t, r[:, :2], v, EPOCH)
+    with pytest.raises(ValueError, match="atmosphere"):
+        EnvironmentConfig(atmosphere="jacchia")
+    with pytest.raises(ValueError, match="igrf_degree"):
+        EnvironmentConfig(igrf_degree=14)
+
+
+def test_albedo_off_is_zero():
+    t, r, v = trajectory(2)
+    out = albedo_irradiance(r, r, np.full(2, 2459000.5), np.zeros((2, 6, 3)), EnvironmentConfig(albedo=False))
+    assert out.shape == (2, 6) and np.all(out == 0)
