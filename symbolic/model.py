@@ -444,18 +444,33 @@ def controllability(A, B, horizon: float | None = None) -> GramianReport:
     else:
         if not (np.isfinite(horizon) and horizon > 0):
             raise ValueError(f"horizon={horizon!r} must be a positive number of seconds")
-        M = np.zeros((2 * n, 2 * n))
-        M[:n, :n] = -A
-        M[:n, n:] = B @ B.T
-        M[n:, n:] = A.T
-        E = scipy.linalg.expm(M * horizon)
-        W = E[n:, n:].T @ E[:n, n:]
+        W = _finite_gramian(A, B @ B.T, float(horizon))
     W = 0.5 * (W + W.T)
     ev = np.linalg.eigvalsh(W)
     cond = float(ev[-1] / ev[0]) if ev[0] > 0 else float("inf")
     return GramianReport(
         rank=rank, n=n, gramian=W, min_eigenvalue=float(ev[0]), condition_number=cond, horizon=horizon
     )
+
+
+def _finite_gramian(A, Q, T):
+    """``∫₀^T e^{Aτ} Q e^{Aᵀτ} dτ``: Van Loan's block exponential over a short interval
+    ``t₀ = T / 2^k`` with ``|A| t₀ ≤ 1`` (no overflow or cancellation), then ``k`` doublings
+    ``W(2t) = W(t) + e^{At} W(t) e^{Aᵀt}``."""
+    n = A.shape[0]
+    k = max(0, int(np.ceil(np.log2(max(np.linalg.norm(A, 1) * T, 1e-300)))))
+    t0 = T / 2**k
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -A
+    M[:n, n:] = Q
+    M[n:, n:] = A.T
+    E = scipy.linalg.expm(M * t0)
+    Phi = E[n:, n:].T  # e^{A t0}
+    W = Phi @ E[:n, n:]
+    for _ in range(k):
+        W = W + Phi @ W @ Phi.T
+        Phi = Phi @ Phi
+    return W
 
 
 def observability(A, C, horizon: float | None = None) -> GramianReport:

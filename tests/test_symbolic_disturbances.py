@@ -78,9 +78,7 @@ def _srp_plate_first_principles(p, area, n, s, absorbed, specular, diffuse):
     d_in = -s
     d_mirror = d_in - 2 * np.dot(d_in, n) * n
     rate = p * area * c
-    return rate * (
-        absorbed * d_in + specular * (d_in - d_mirror) + diffuse * (d_in - 2.0 / 3.0 * n)
-    )
+    return rate * (absorbed * d_in + specular * (d_in - d_mirror) + diffuse * (d_in - 2.0 / 3.0 * n))
 
 
 @pytest.mark.parametrize("fractions", [(1, 0, 0), (0, 1, 0), (0, 0, 1), (0.3, 0.5, 0.2)])
@@ -106,7 +104,9 @@ def test_srp_rotated_body_matches_body_frame_computation():
     plate = Facet(0.05, (1, 0, 0), (0, 0.1, 0), absorbed=0.2, specular=0.6, diffuse=0.2)
     s_b = np.array([0.8, 0.6, 0.0])
     f, _ = D.solar_radiation_pressure(q.as_quat(scalar_first=True), q.apply(s_b), 1.0, 1.0, [plate])
-    expected = _srp_plate_first_principles(SOLAR_PRESSURE_1AU, 0.05, np.array([1.0, 0, 0]), s_b, 0.2, 0.6, 0.2)
+    expected = _srp_plate_first_principles(
+        SOLAR_PRESSURE_1AU, 0.05, np.array([1.0, 0, 0]), s_b, 0.2, 0.6, 0.2
+    )
     assert _np(f) == pytest.approx(expected, rel=RTOL, abs=RTOL * np.linalg.norm(expected))
 
 

@@ -115,7 +115,9 @@ def test_error_quaternion_and_rotation_vector():
 
 def test_attitude_error_angle_matches_scipy(quats):
     p, q = quats[:100], quats[100:]
-    ref = (Rotation.from_quat(p, scalar_first=True).inv() * Rotation.from_quat(q, scalar_first=True)).magnitude()
+    ref = (
+        Rotation.from_quat(p, scalar_first=True).inv() * Rotation.from_quat(q, scalar_first=True)
+    ).magnitude()
     assert np.abs(Q.attitude_error_angle(p, q) - ref).max() < 1e-11
     assert np.abs(Q.attitude_error_angle(p, -2.0 * q) - ref).max() < 1e-11  # sign and norm free
     d = Q.qexp([1e-9, 0, 0])
