@@ -1,0 +1,111 @@
+"""Compiled (C code generation + gcc) and uncompiled model functions agree to 1e-12 relative;
+the disk cache is reused; without a working compiler the CasADi VM is used with a warning."""
+
+import os
+
+import numpy as np
+import pytest
+
+from symbolic import codegen
+from symbolic.environment_vector import pack_env
+from symbolic.fast import FastFunction
+from symbolic.model import SpacecraftModel
+from symbolic.spacecraft import Spacecraft, Wheel
+
+DT = 0.1
+N_ROLL = 50
+
+
+def _model():
+    wheels = [Wheel(a, 2e-6, 1e-3, 600.0) for a in np.eye(3)]
+    sc = Spacecraft.cube(
+        0.1,
+        1.3,
+        com_offset=(0.002, -0.001, 0.003),
+        absorbed=0.5,
+        specular=0.3,
+        diffuse=0.2,
+        wheels=wheels,
+        max_dipole=(0.2, 0.2, 0.2),
+        residual_dipole=(1e-3, 0, 2e-3),
+    )
+    return SpacecraftModel(sc)
+
+
+@pytest.fixture(scope="module")
+def compiled(tmp_path_factory):
+    if codegen.find_compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    model = _model()
+    cache = tmp_path_factory.mktemp("leosim_cache")
+    return model, model.compile(dt=DT, rollout_steps=N_ROLL, cache_dir=cache), cache
+
+
+@pytest.fixture(scope="module")
+def point():
+    rng = np.random.default_rng(4)
+    q = rng.normal(size=4)
+    x = np.concatenate([q / np.linalg.norm(q), [0.03, -0.02, 0.01], [1e-4, 2e-4, -1e-4]])
+    u = np.array([0.05, 0.1, -0.08, 1e-4, -1e-4, 2e-4])
+    env = pack_env([6.9e6, 1e5, -2e5], [-50.0, 7.5e3, 1e3], [1.5e-5, -2e-5, 3e-5], [0, 0.6, 0.8], 0.8, 3e-12, 1.01)
+    return x, u, env[0]
+
+
+def _close(a, b):
+    a, b = np.array(a), np.array(b)
+    assert a.shape == b.shape
+    assert np.abs(a - b).max() <= 1e-12 * max(np.abs(b).max(), 1e-300)
+
+
+def test_compiled_matches_uncompiled(compiled, point):
+    model, cm, _ = compiled
+    assert cm.compiled and cm.library.exists()
+    x, u, env = point
+    _close(cm.f(x, u, env), model.f(x, u, env))
+    _close(cm.df_dx(x, u, env), model.df_dx(x, u, env))
+    _close(cm.df_du(x, u, env), model.df_du(x, u, env))
+    for a, b in zip(cm.torques(x, u, env), model.torques(x, u, env), strict=True):
+        _close(a, b)
+    for a, b in zip(cm.error_jacobians(x, u, env), model.error_jacobians(x, u, env), strict=True):
+        _close(a, b)
+    _close(cm.step(x, u, env), model.discrete(DT)(x, u, env))
+    for a, b in zip(cm.step_jacobians(x, u, env), model.step_jacobians(DT)(x, u, env), strict=True):
+        _close(a, b)
+    U = np.tile(u, (N_ROLL, 1)).T
+    E = np.tile(env, (N_ROLL, 1)).T
+    _close(cm.rollout(x, U, E), model.rollout(DT, N_ROLL)(x, U, E))
+    # the low-overhead path gives the same numbers
+    _close(cm.fast("step")(x, u, env), np.array(model.discrete(DT)(x, u, env)).ravel())
+    _close(FastFunction(cm.df_dx, copy=False)(x, u, env), model.df_dx(x, u, env))
+    with pytest.raises(ValueError, match="no compiled function 'nope'"):
+        cm.fast("nope")
+
+
+def test_cache_is_reused(compiled):
+    model, cm, cache = compiled
+    mtime = os.path.getmtime(cm.library)
+    again = model.compile(dt=DT, rollout_steps=N_ROLL, cache_dir=cache)
+    assert again.library == cm.library and os.path.getmtime(again.library) == mtime
+    # a different model (other code) gets another library
+    other = SpacecraftModel(Spacecraft.cube(0.1, 1.0), disturbances=()).compile(cache_dir=cache)
+    assert other.compiled and other.library != cm.library
+
+
+def test_fallback_without_compiler(monkeypatch, tmp_path, point):
+    model = _model()
+    x, u, env = point
+    monkeypatch.setattr(codegen, "find_compiler", lambda: None)
+    with pytest.warns(RuntimeWarning, match="no C compiler"):
+        cm = model.compile(dt=DT, cache_dir=tmp_path)
+    assert not cm.compiled and cm.library is None
+    _close(cm.step(x, u, env), model.discrete(DT)(x, u, env))
+
+
+def test_fallback_when_compilation_fails(monkeypatch, tmp_path, point):
+    model = SpacecraftModel(Spacecraft.cube(0.1, 1.0))
+    monkeypatch.setattr(codegen, "find_compiler", lambda: "/bin/false")
+    with pytest.warns(RuntimeWarning, match="compiling the model failed"):
+        cm = model.compile(cache_dir=tmp_path)
+    assert not cm.compiled and not list(tmp_path.glob("*.so"))
+    x, _, env = point
+    _close(cm.f(x[:7], np.zeros(3), env), model.f(x[:7], np.zeros(3), env))
