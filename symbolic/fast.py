@@ -26,9 +26,12 @@ class FastFunction:
 
     Notes
     -----
-    Inputs are 1-D arrays (or anything reshapeable) with the input's number of elements,
-    column-major for matrices. A vector output of size n comes back with shape (n,), a
-    matrix output with shape (rows, cols). One output is returned bare, several as a tuple.
+    Inputs are 1-D arrays with exactly the input's number of elements, column-major for
+    matrices: pass ``M.ravel(order="F")``; for a rollout's (nu×N) input built from a
+    row-per-step array ``U`` of shape (N, nu) that is simply ``U.ravel()``. Values are not
+    checked for NaN here (hot path); check once at the public edge. A vector output of
+    size n comes back with shape (n,), a matrix output with shape (rows, cols). One output
+    is returned bare, several as a tuple.
     Not thread-safe (one set of buffers per instance).
     """
 
@@ -55,19 +58,28 @@ class FastFunction:
             self._buffer.set_arg(i, memoryview(a))
         for i, a in enumerate(self._out_flat):
             self._buffer.set_res(i, memoryview(a))
-        self._sizes = [a.size for a in self._in]
 
     def __call__(self, *args):
-        if len(args) != len(self._in):
-            raise TypeError(f"{self.name}: expected {len(self._in)} arguments, got {len(args)}")
+        ins = self._in
+        if len(args) != len(ins):
+            raise TypeError(f"{self.name}: expected {len(ins)} arguments, got {len(args)}")
+        try:
+            for buf, a in zip(ins, args):  # noqa: B905 (lengths checked above)
+                buf[:] = a
+        except ValueError:
+            self._raise_shape(args)
+        self._trigger()
+        if self.copy:
+            out = [o.copy() for o in self._out]
+            return out[0] if len(out) == 1 else tuple(out)
+        return self._out[0] if len(self._out) == 1 else tuple(self._out)
+
+    def _raise_shape(self, args):
         for k, (buf, a) in enumerate(zip(self._in, args, strict=True)):
             a = np.asarray(a, dtype=float)
-            if a.size != buf.size:
+            if a.shape != buf.shape:
                 raise ValueError(
-                    f"{self.name}: input {self.function.name_in(k)!r} expected {buf.size} elements, "
-                    f"got shape {a.shape}"
-                )
-            buf[:] = a.reshape(-1, order="F") if a.ndim > 1 else a
-        self._trigger()
-        out = [o.copy() for o in self._out] if self.copy else self._out
-        return out[0] if len(out) == 1 else tuple(out)
+                    f"{self.name}: input {self.function.name_in(k)!r} expected shape {buf.shape} "
+                    f"(column-major for matrices), got shape {a.shape}"
+                ) from None
+        raise ValueError(f"{self.name}: inputs could not be converted to float arrays")

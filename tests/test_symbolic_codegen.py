@@ -47,7 +47,8 @@ def point():
     q = rng.normal(size=4)
     x = np.concatenate([q / np.linalg.norm(q), [0.03, -0.02, 0.01], [1e-4, 2e-4, -1e-4]])
     u = np.array([0.05, 0.1, -0.08, 1e-4, -1e-4, 2e-4])
-    env = pack_env([6.9e6, 1e5, -2e5], [-50.0, 7.5e3, 1e3], [1.5e-5, -2e-5, 3e-5], [0, 0.6, 0.8], 0.8, 3e-12, 1.01)
+    r, v, b = [6.9e6, 1e5, -2e5], [-50.0, 7.5e3, 1e3], [1.5e-5, -2e-5, 3e-5]
+    env = pack_env(r, v, b, [0, 0.6, 0.8], 0.8, 3e-12, 1.01)
     return x, u, env[0]
 
 

@@ -227,7 +227,7 @@ def test_fast_function_matches_plain_call(model, point):
     assert np.array_equal(fast(x, u, env), np.array(model.df_dx(x, u, env)))
     fast_t = FastFunction(model.torques, copy=False)
     assert np.array_equal(fast_t(x, u, env)[0], np.array(model.torques(x, u, env)[0]).ravel())
-    with pytest.raises(ValueError, match="input 'env' expected 15 elements"):
+    with pytest.raises(ValueError, match="input .env. expected shape \\(15,\\)"):
         fast(x, u, env[:14])
     with pytest.raises(TypeError, match="expected 3 arguments"):
         fast(x, u)
