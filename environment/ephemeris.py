@@ -168,8 +168,9 @@ def sun_position(jd_utc, low_precision: bool = False) -> np.ndarray:
         Julian date(s), UTC, within 1900–2100.
     low_precision : bool
         If True, use the *Astronomical Almanac* low-precision formula (~0.01° in direction,
-        ~1e-4 in distance over 1990–2040, about 10× faster) instead of ERFA ``epv00``
-        (0.02" and 10 km against DE421).
+        ~1e-4 in distance over 1990–2040) instead of ERFA ``epv00`` (0.02" and 10 km
+        against DE421). It pays for scattered instants (~40× faster); dense time series
+        take the interpolated path of ``epv00``, which is as fast.
 
     Returns
     -------
