@@ -27,10 +27,10 @@ Algorithms
 * Moon: ERFA ``moon98``, Meeus' (1998) truncation of ELP-2000/82, evaluated in the mean
   ecliptic of date and rotated by ERFA to GCRS; geometric (no light time).
 
-Measured against JPL DE421 over 1990–2040 (``tests/environment/test_ephemeris.py``):
-Sun direction ≤ 0.02" (tolerance 2"), Sun distance ≤ 10 km; Moon direction ≤ 17"
-(tolerance 20"), Moon distance ≤ 13 km (tolerance 20 km); low-precision Sun direction
-≤ 0.01° (36", the tolerance), distance ≤ 1e-4 relative.
+Measured against JPL DE421, hourly over 1990–2040 (``tests/environment/test_ephemeris.py``,
+tolerances in brackets): Sun direction ≤ 0.015" [2"], distance ≤ 5.7 km [20 km]; Moon
+direction ≤ 17.7" [20"], distance ≤ 12.9 km [20 km]; low-precision Sun direction ≤ 39.4"
+(0.011°) [43"], distance ≤ 8.7e-5 relative [2e-4].
 
 Time scales: the input is UTC; TT = TAI + 32.184 s after ERFA's leap-second table. The
 theories take TDB; TDB − TT (< 1.7 ms, periodic) is added with the seven leading terms of
@@ -167,9 +167,9 @@ def sun_position(jd_utc, low_precision: bool = False) -> np.ndarray:
     jd_utc : float or array_like, shape (N,)
         Julian date(s), UTC, within 1900–2100.
     low_precision : bool
-        If True, use the *Astronomical Almanac* low-precision formula (~0.01° in direction,
-        ~1e-4 in distance over 1990–2040) instead of ERFA ``epv00`` (0.02" and 10 km
-        against DE421). It pays for scattered instants (~40× faster); dense time series
+        If True, use the *Astronomical Almanac* low-precision formula (≤ 0.011° in
+        direction, ≤ 9e-5 in distance over 1990–2040) instead of ERFA ``epv00`` (0.015"
+        and 5.7 km against DE421). It pays for scattered instants (~40× faster); dense time series
         take the interpolated path of ``epv00``, which is as fast.
 
     Returns
@@ -206,7 +206,7 @@ def moon_position(jd_utc) -> np.ndarray:
     numpy.ndarray, shape (3,) or (N, 3)
         Moon position relative to the Earth's centre, m, GCRF axes. Geometric: the light time
         (1.3 s, ≈ 0.7" of lunar motion) and aberration are not applied. Accuracy against
-        DE421 over 1990–2040: ≤ 17" in direction, ≤ 13 km in distance.
+        DE421 over 1990–2040: ≤ 17.7" in direction, ≤ 12.9 km in distance.
 
     Raises
     ------

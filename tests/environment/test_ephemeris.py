@@ -24,10 +24,7 @@ def reference():
     jd_utc = rng.uniform(JD_1990, JD_2040, 20_000)
     eph = jplephem.Ephemeris(de421)
     # DE421 is in TDB; the same TDB instants the code uses (TDB − TT is tested below).
-    tdb = _jd_tdb(jd_utc)
-    moon = eph.position("moon", tdb).T * 1e3  # geocentric
-    earth = eph.position("earthmoon", tdb).T * 1e3 - moon / (1.0 + EARTH_MOON_MASS_RATIO)
-    sun = eph.position("sun", tdb).T * 1e3 - earth
+    sun, moon = _de421_geocentric(eph, jd_utc)
     return jd_utc, sun, moon
 
 
@@ -41,7 +38,7 @@ def _dist_err(a, b):
 
 
 def test_sun_against_de421(reference):
-    """Sun direction ≤ 2" (measured 0.015"), distance ≤ 20 km (measured 6 km)."""
+    """Sun direction ≤ 2" (measured 0.0144"), distance ≤ 20 km (measured 5.7 km)."""
     jd, sun, _ = reference
     r = sun_position(jd)
     assert r.shape == (jd.size, 3)
@@ -50,7 +47,7 @@ def test_sun_against_de421(reference):
 
 
 def test_moon_against_de421(reference):
-    """Moon direction ≤ 20" (measured 16.3"), distance ≤ 20 km (measured 12.9 km)."""
+    """Moon direction ≤ 20" (measured 16.3" here, 17.7" hourly), distance ≤ 20 km (12.9 km)."""
     jd, _, moon = reference
     r = moon_position(jd)
     assert r.shape == (jd.size, 3)
@@ -59,11 +56,34 @@ def test_moon_against_de421(reference):
 
 
 def test_low_precision_sun_against_de421(reference):
-    """Almanac low-precision Sun: direction ≤ 0.012° = 43" (measured 39"), distance ≤ 2e-4."""
+    """Almanac low-precision Sun: direction ≤ 0.012° = 43" (measured 39.3"), distance ≤ 2e-4
+    (measured 8.6e-5)."""
     jd, sun, _ = reference
     r = sun_position(jd, low_precision=True)
     assert _angle(r, sun).max() < 0.012 * np.pi / 180.0
     assert (_dist_err(r, sun) / np.linalg.norm(sun, axis=-1)).max() < 2e-4
+
+
+def _de421_geocentric(eph, jd_utc):
+    tdb = _jd_tdb(jd_utc)
+    moon = eph.position("moon", tdb).T * 1e3
+    earth = eph.position("earthmoon", tdb).T * 1e3 - moon / (1.0 + EARTH_MOON_MASS_RATIO)
+    return eph.position("sun", tdb).T * 1e3 - earth, moon
+
+
+@pytest.mark.slow
+def test_hourly_1990_2040_against_de421():
+    """Every hour of 1990–2040 (438 000 instants, in 5-year blocks): the same tolerances."""
+    eph = jplephem.Ephemeris(de421)
+    for start in np.arange(JD_1990, JD_2040, 1826.25):
+        jd = start + np.arange(0.0, 1826.25, 1.0 / 24.0)
+        sun, moon = _de421_geocentric(eph, jd)
+        r_sun, r_moon = sun_position(jd), moon_position(jd)
+        assert _angle(r_sun, sun).max() < 2.0 * ARCSEC
+        assert _dist_err(r_sun, sun).max() < 20e3
+        assert _angle(r_moon, moon).max() < 20.0 * ARCSEC
+        assert _dist_err(r_moon, moon).max() < 20e3
+        assert _angle(sun_position(jd, low_precision=True), sun).max() < 0.012 * np.pi / 180.0
 
 
 def test_tdb_minus_tt_against_erfa_dtdb():
