@@ -8,8 +8,9 @@ Three models share one call, ``model.density(r_gcrf, jd_utc) -> rho`` (kg/m³, s
 * :class:`HarrisPriester` — the modified Harris–Priester model of Montenbruck & Gill
   (§3.5.2): tabulated minimum (antapex) and maximum (apex) density profiles for mean solar
   activity, exponential interpolation in height, and the diurnal bulge whose apex lags the
-  Sun by 30° in right ascension at the Sun's declination. Defined 100–1000 km: below
-  100 km it raises ValueError; above 1000 km it returns 0 (as Montenbruck & Gill's code).
+  Sun by 30° in right ascension at the Sun's declination. Defined 100–1000 km: above
+  1000 km it returns 0, as Montenbruck & Gill's code does; below 100 km it raises
+  ValueError (their code returns 0 there too, which would make a decaying orbit drag-free).
 * :class:`NRLMSIS` — NRLMSIS 2.1 (or 2.0, or NRLMSISE-00) through the optional ``pymsis``
   package (``pip install leosim[msis]``), at fixed or per-instant solar and geomagnetic
   indices. No ceiling: MSIS models the exosphere and ``pymsis`` evaluates it at any height
@@ -29,7 +30,7 @@ Harris–Priester coefficients for mean solar activity; Harris, I. & Priester, W
 J. Atmos. Sci. 19, 286–301.
 Emmert, J. T. et al. (2021), "NRLMSIS 2.0", Earth Space Sci. 8, e2020EA001321;
 Emmert et al. (2022), NRLMSIS 2.1, JGR Space Phys. 127, e2022JA030896;
-Lucas, G. (pymsis), doi:10.5281/zenodo.5581472.
+pymsis, the Python interface to the NRL Fortran code (https://github.com/SWxTREC/pymsis).
 """
 
 from __future__ import annotations
@@ -113,8 +114,8 @@ _VALLADO_TABLE = np.array(
 class Exponential:
     """Piecewise exponential atmosphere of Vallado (2013), Table 8-4.
 
-    ρ(h) = ρ0_i · exp(−(h − h0_i)/H_i) in the band h0_i ≤ h < h0_{i+1}; Vallado built the
-    table from the U.S. Standard Atmosphere 1976 (0 km) and CIRA-72 (above 25 km). The bands join to within
+    ρ(h) = ρ0_i · exp(−(h − h0_i)/H_i) in the band h0_i ≤ h < h0_{i+1}, a table Vallado
+    compiled from the U.S. Standard Atmosphere 1976 and CIRA-72. The bands join to within
     0.14 % (at 25 km; < 1e-4 elsewhere), so the density can rise by that fraction across a
     band boundary. Height only: no diurnal, seasonal or solar-activity variation.
 
@@ -363,8 +364,8 @@ def relative_velocity(r_gcrf, v_gcrf, jd_utc=None) -> np.ndarray:
         GCRF from :func:`environment.frames.gcrf_to_itrf`); the result then agrees with
         the Earth-fixed velocity of :func:`environment.frames.gcrf_to_itrf_state` to
         < 1e-6 relative. If omitted, ω⊕ is along the GCRF z axis: the true pole is ≤ 0.25°
-        away in 1990–2040 (precession), which misplaces ω⊕ × r by ≤ 2 m/s, ≤ 3e-4 of the
-        orbital speed — negligible beside the uncertainty of any density model.
+        away in 1990–2040 (precession), which misplaces ω⊕ × r by ≤ 2 m/s in LEO, ≤ 3e-4 of
+        the orbital speed (tested) — negligible beside the uncertainty of any density model.
 
     Returns
     -------

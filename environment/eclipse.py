@@ -23,17 +23,19 @@ The Earth's figure (``body_radius``):
 * ``None`` or ``"oblate"`` (default) — the WGS-84 ellipsoid. The z components of both
   the spacecraft and the Sun positions are multiplied by a/b = 1/(1 − f), which maps the
   ellipsoid onto the sphere of the equatorial radius a. This affine map keeps straight lines
-  and tangency, so shadow boundaries are exact; it distorts the Sun's apparent size and the
-  penumbra fraction by at most f ≈ 0.34 %.
+  and tangency, so the outline of the Earth's shadow is exact. The Sun, stretched by the same
+  map, is still treated as a sphere: that shifts the penumbra boundaries by < 0.34 % of the
+  penumbra's width (< 100 m in LEO) and ν by less than f ≈ 0.0034 (tested against ray
+  casting onto the ellipsoid).
 * ``"equatorial"`` — a sphere of the WGS-84 equatorial radius (Montenbruck & Gill's choice);
 * ``"mean"`` — a sphere of the IUGG mean radius 6371.0088 km;
 * a number — a sphere of that radius, m.
 
 References
 ----------
-Montenbruck, O. & Gill, E. (2000), *Satellite Orbits*, Springer, §3.4 (eclipse conditions:
-cylindrical and conical shadow, the shadow function from the occulted solar disc).
-Vallado, D. A. (2013), *Fundamentals of Astrodynamics and Applications*, 4th ed., §5.3
+Montenbruck, O. & Gill, E. (2000), *Satellite Orbits*, Springer, §3.4.2 (eclipse
+conditions: cylindrical and conical shadow, the shadow function from the occulted disc).
+Vallado, D. A. (2013), *Fundamentals of Astrodynamics and Applications*, 4th ed., ch. 5
 (shadow geometry of the umbral and penumbral cones).
 """
 
@@ -138,7 +140,7 @@ def illumination(r_sat, r_sun, model: str = "conical", body_radius=None) -> np.n
 
     References
     ----------
-    Montenbruck & Gill (2000), *Satellite Orbits*, §3.4.
+    Montenbruck & Gill (2000), *Satellite Orbits*, §3.4.2.
     """
     if model not in _MODELS:
         raise ValueError(f"model={model!r}: expected one of {_MODELS}")

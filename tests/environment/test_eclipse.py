@@ -13,11 +13,12 @@ R = WGS84_A
 SUN = np.array([AU, 0.0, 0.0])  # Sun on +x, in the equatorial plane
 
 
-def _ray_cast_fraction(p, sun, radius, n=400_000, seed=1):
+def _ray_cast_fraction(p, sun, radius, n=400_000, seed=1, polar_radius=None):
     """Visible fraction of the solar disc from ``p`` by Monte Carlo ray casting.
 
     Directions are drawn uniformly in solid angle over the Sun's apparent cap; a ray is
-    blocked when it meets the sphere of ``radius`` at the origin in front of ``p``. This is
+    blocked when it meets, in front of ``p``, the sphere of ``radius`` at the origin — or
+    the spheroid of equatorial radius ``radius`` and polar radius ``polar_radius``. This is
     independent of the disc-overlap formulas (it uses neither angles nor lens areas).
     """
     rng = np.random.default_rng(seed)
@@ -28,13 +29,17 @@ def _ray_cast_fraction(p, sun, radius, n=400_000, seed=1):
     cos_t = rng.uniform(cos_a, 1.0, n)
     sin_t = np.sqrt(1.0 - cos_t**2)
     phi = rng.uniform(0.0, 2.0 * np.pi, n)
-    e1 = np.cross(axis, [0.0, 0.0, 1.0])
+    e1 = np.cross(axis, [0.0, 1.0, 0.0])
     e1 /= np.linalg.norm(e1)
     e2 = np.cross(axis, e1)
     u = cos_t[:, None] * axis + sin_t[:, None] * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
-    # Ray p + t u meets |x| = radius for t > 0 iff p·u < 0 and |p|² − (p·u)² < radius².
-    pu = u @ p
-    blocked = (pu < 0.0) & (p @ p - pu**2 < radius**2)
+    # Ray p + t u meets |x| = radius (after scaling z by radius/polar_radius, which turns the
+    # spheroid into that sphere) for some t > 0 iff p·u < 0 and the discriminant is >= 0.
+    k = np.array([1.0, 1.0, 1.0 if polar_radius is None else radius / polar_radius])
+    ps, us = p * k, u * k
+    qa = np.sum(us * us, axis=1)
+    qb = us @ ps
+    blocked = (qb < 0.0) & (qb**2 - qa * (ps @ ps - radius**2) >= 0.0)
     return 1.0 - blocked.mean()
 
 
@@ -235,3 +240,26 @@ def test_inner_tangency_is_smooth():
     nu = _visible_fraction(a, b, b - a + delta)
     slope = np.diff(np.log(nu)) / np.diff(np.log(delta))
     np.testing.assert_allclose(slope, 1.5, atol=0.01)
+
+
+@pytest.mark.parametrize("dec_deg", [0.0, 23.44])
+def test_oblate_penumbra_against_ray_casting_onto_the_ellipsoid(dec_deg):
+    """Polar orbit, shadow edge over the pole where the WGS-84 figure matters (the polar
+    radius is 21 km short of the equatorial one, about the penumbra's width): the default
+    oblate model matches ray casting onto the ellipsoid within 0.01 (MC ~0.006 at 4σ + the
+    ≤ 0.0034 model bound), while the equatorial sphere is off by > 0.3 somewhere."""
+    dec = np.radians(dec_deg)
+    sun = AU * np.array([np.cos(dec), 0.0, np.sin(dec)])
+    r_orbit = 7.0e6
+
+    def pos(th):  # polar orbit in the x-z plane, th from -x towards +z
+        return np.array([-r_orbit * np.cos(th), 0.0, r_orbit * np.sin(th)])
+
+    th_b = brentq(lambda th: illumination(pos(th), sun) - 0.5, 0.5, 1.5 + dec)
+    pts = np.array([pos(th_b + d) for d in np.linspace(-0.003, 0.003, 9)])
+    nu = illumination(pts, sun)
+    nu_sphere = illumination(pts, sun, body_radius="equatorial")
+    ref = np.array([_ray_cast_fraction(p, sun, WGS84_A, n=100_000, polar_radius=WGS84_B) for p in pts])
+    assert np.any((ref > 0.05) & (ref < 0.95))
+    np.testing.assert_allclose(nu, ref, atol=0.01)
+    assert np.max(np.abs(nu_sphere - ref)) > 0.3
