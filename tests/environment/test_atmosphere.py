@@ -289,3 +289,44 @@ def test_relative_velocity_against_earth_fixed_velocity():
     assert err.max() < 1e-6 * 7.5e3
     err_z = np.linalg.norm(relative_velocity(r, v) - ref, axis=1)
     assert err_z.max() < 3e-4 * 7.5e3
+
+
+# ----------------------------------------------- cross-checks against NRLMSIS 2.1 -------
+def test_simple_models_agree_with_nrlmsis_in_the_mean():
+    """Globally averaged density at F10.7 = F10.7a = 150, Ap = 4 (equinox 2024): the
+    mean-activity Harris–Priester and Vallado tables lie within a factor 3 of NRLMSIS 2.1
+    from 150 to 950 km (measured 1.04–2.50 and 0.66–1.21). Catches unit or transcription
+    errors by orders of magnitude; the factor is the models' real disagreement."""
+    rng = np.random.default_rng(8)
+    n = 1000
+    lat = np.arcsin(rng.uniform(-1.0, 1.0, n))
+    lon = rng.uniform(-np.pi, np.pi, n)
+    msis, hp, exp = NRLMSIS(), HarrisPriester(), Exponential()
+    for h_km in (150, 250, 400, 600, 800, 950):
+        r = _gcrf_from_geodetic(lat, lon, np.full(n, h_km * 1e3), JD)
+        ref = msis.density(r, JD).mean()
+        assert 1 / 3 < hp.density(r, JD).mean() / ref < 3
+        assert 1 / 3 < exp.density(r, JD).mean() / ref < 3
+
+
+@pytest.mark.parametrize("jd", [2460390.25, 2460482.0, 2460300.6])  # equinox, both solstices
+def test_bulge_apex_lag_matches_nrlmsis(jd):
+    """Around the circle of the Sun's declination at 400 km, NRLMSIS 2.1 peaks 30°–45° east
+    of the Sun (measured 35°–40°): Harris–Priester's 30° apex lag is within 15° of it, and
+    both give a day/night contrast between 1.5 and 5 (measured 2.6–3.0 and 2.5–3.3)."""
+    from environment.ephemeris import sun_position
+
+    s = sun_position(jd)
+    dec = np.arcsin(s[2] / np.linalg.norm(s))
+    east = np.radians(np.arange(0.0, 360.0, 5.0))
+    ra = np.arctan2(s[1], s[0]) + east
+    u = np.stack([np.cos(dec) * np.cos(ra), np.cos(dec) * np.sin(ra), np.full(ra.shape, np.sin(dec))], -1)
+    r = _gcrf_at_height(u, np.full(ra.shape, 400e3), jd)
+    msis = NRLMSIS().density(r, jd)
+    hp = HarrisPriester().density(r, jd)
+    peak_msis = np.degrees(east[np.argmax(msis)])
+    peak_hp = np.degrees(east[np.argmax(hp)])
+    assert peak_hp == pytest.approx(30.0, abs=2.5)
+    assert abs(peak_msis - peak_hp) <= 15.0
+    for rho in (msis, hp):
+        assert 1.5 < rho.max() / rho.min() < 5.0
