@@ -214,8 +214,16 @@ class HarrisPriester:
         tab = _HP_TABLE if table is None else np.asarray(table, dtype=float)
         if tab.ndim != 2 or tab.shape[1] != 3 or tab.shape[0] < 2:
             raise ValueError(f"table: expected rows (h km, rho_min, rho_max), got shape {tab.shape}")
-        if np.any(np.diff(tab[:, 0]) <= 0.0) or np.any(tab[:, 1:] <= 0.0) or np.any(tab[:, 1] > tab[:, 2]):
-            raise ValueError("table: heights must increase and 0 < rho_min <= rho_max in every row")
+        if (
+            np.any(np.diff(tab[:, 0]) <= 0.0)
+            or np.any(np.diff(tab[:, 1:], axis=0) >= 0.0)
+            or np.any(tab[:, 1:] <= 0.0)
+            or np.any(tab[:, 1] > tab[:, 2])
+        ):
+            raise ValueError(
+                "table: heights must increase, densities decrease with height, and "
+                "0 < rho_min <= rho_max in every row"
+            )
         self._h = tab[:, 0] * _KM
         self._rho = tab[:, 1:] * 1.0e-12  # g/km^3 -> kg/m^3
         # Scale heights of each band for (min, max): H_i = (h_{i+1} − h_i) / ln(ρ_i / ρ_{i+1}).

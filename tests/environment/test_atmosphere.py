@@ -163,6 +163,8 @@ def test_harris_priester_limits():
         HarrisPriester(table=[[100, 1.0, 2.0], [90, 0.5, 1.0]])
     with pytest.raises(ValueError, match="table"):
         HarrisPriester(table=[[100, 3.0, 2.0], [200, 0.5, 1.0]])
+    with pytest.raises(ValueError, match="table"):
+        HarrisPriester(table=[[100, 1.0, 2.0], [200, 1.5, 1.9]])
 
 
 def test_harris_priester_custom_table():
