@@ -263,3 +263,27 @@ def test_oblate_penumbra_against_ray_casting_onto_the_ellipsoid(dec_deg):
     assert np.any((ref > 0.05) & (ref < 0.95))
     np.testing.assert_allclose(nu, ref, atol=0.01)
     assert np.max(np.abs(nu_sphere - ref)) > 0.3
+
+
+def test_conical_agrees_with_cylindrical_away_from_the_penumbra():
+    """1e5 random LEO points (r ≤ 7500 km, so the penumbra is < 40 km wide): ν ∈ [0, 1];
+    points more than 40 km inside the shadow cylinder are in conical umbra (ν = 0), points
+    more than 40 km outside it, or on the day side, are in full Sun (ν = 1)."""
+    rng = np.random.default_rng(4)
+    n = 100_000
+    u = rng.normal(size=(n, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    r = u * rng.uniform(6.5e6, 7.5e6, n)[:, None]
+    s_dir = rng.normal(size=3)
+    sun = AU * s_dir / np.linalg.norm(s_dir)
+    nu = illumination(r, sun, body_radius="equatorial")
+    assert np.all((nu >= 0.0) & (nu <= 1.0))
+    along = r @ sun / AU
+    perp = np.sqrt(np.sum(r**2, axis=1) - along**2)
+    deep = (along < 0) & (perp < R - 40e3)
+    clear = (along >= 0) | (perp > R + 40e3)
+    assert deep.sum() > 1000
+    assert np.all(nu[deep] == 0.0)
+    assert np.all(nu[clear] == 1.0)
+    assert np.all(illumination(r, sun, model="cylindrical", body_radius="equatorial")[deep | clear]
+                  == nu[deep | clear])
