@@ -14,7 +14,7 @@ the apparent Earth radius and ``c`` the angle between the two centres:
 The Sun is a uniformly bright disc (limb darkening, which makes the penumbra light curve
 slightly non-linear, is neglected) and the atmosphere neither refracts nor absorbs
 (in reality it dims sunlight grazing the lowest ~50 km; an Earth 50 km larger would
-lengthen a β = 0 eclipse at 7000 km by ~12 s at each edge).
+lengthen a β = 0 eclipse at 7000 km by ~16 s at each edge).
 
 The *cylindrical* model is the shadow of a cylinder of the Earth's radius along the
 Sun–Earth line: ν ∈ {0, 1}.
