@@ -99,6 +99,38 @@ def quantise(x: np.ndarray, step: float) -> np.ndarray:
     return np.round(x / step) * step
 
 
+class _NormalStream:
+    """Standard normal draws of fixed width served from blocks (one generator call per block).
+
+    The sequence does not depend on how the samples are requested: one batch of N equals N
+    single requests, so a sensor sampled in a loop or in one batch gives the same numbers.
+    """
+
+    def __init__(self, rng: np.random.Generator, width: int, block: int = 2048):
+        self.rng = rng
+        self.width = width
+        self.block = block
+        self._buf = np.empty((0, width))
+        self._pos = 0
+
+    def take(self, n: int | None = None) -> np.ndarray:
+        """``(width,)`` draws for ``n=None``, else ``(n, width)``."""
+        m = 1 if n is None else n
+        if self._pos + m > len(self._buf):
+            rest = self._buf[self._pos:]
+            fresh = self.rng.standard_normal((max(self.block, m - len(rest)), self.width))
+            self._buf = np.vstack([rest, fresh]) if len(rest) else fresh
+            self._pos = 0
+        out = self._buf[self._pos:self._pos + m]
+        self._pos += m
+        return out[0] if n is None else out
+
+
+def _lead(x: np.ndarray) -> int | None:
+    """None for one sample (1-D input), else the number of rows."""
+    return None if x.ndim == 1 else x.shape[0]
+
+
 def _check_rate(rate: float, name: str) -> None:
     if not (rate > 0 and math.isfinite(rate)):
         raise ValueError(f"{name}.rate: must be a positive number of Hz, got {rate!r}")
@@ -163,7 +195,7 @@ class Gyro:
     def __init__(self, config: GyroConfig, rng: np.random.Generator):
         _check_rate(config.rate, "gyro")
         self.config = config
-        self.rng = rng
+        self._noise = _NormalStream(rng, 9 if config.bias_instability > 0 else 6)
         self.period = 1.0 / config.rate
         self.bias = np.array(config.bias, dtype=float)
         self._gm = np.zeros(3)
@@ -181,30 +213,33 @@ class Gyro:
     def measure(self, t, omega_b) -> Reading:
         """Sample the body rate ``omega_b`` (rad/s, body) at time(s) ``t`` (s)."""
         w = np.asarray(omega_b, dtype=float)
-        single = w.ndim == 1
-        w2 = w.reshape(1, 3) if single else w
-        n = w2.shape[0]
-        draws = self.rng.standard_normal((n, 9 if self._sig_gm else 6))
-        walk = np.cumsum(self._sig_walk * draws[:, 3:6], axis=0)
-        b_prev = self.bias + np.vstack([np.zeros((1, 3)), walk[:-1]])
-        b_next = self.bias + walk
-        self.bias = b_next[-1].copy()
-        mean_bias = 0.5 * (b_prev + b_next)
-        if self._sig_gm:
-            gm = np.empty((n, 3))
-            g = self._gm
-            for i in range(n):  # first-order recursion along the successive samples
-                g = self._phi * g + self._sig_gm * draws[i, 6:9]
-                gm[i] = g
-            self._gm = g
-            mean_bias = mean_bias + gm
-        out = w2 @ self._m.T + mean_bias + self._sig_noise * draws[:, 0:3]
+        n = _lead(w)
+        d = self._noise.take(n)
+        if n is None:  # one sample: the recursion in closed form
+            b_prev = self.bias
+            self.bias = b_prev + self._sig_walk * d[3:6]
+            bias = 0.5 * (b_prev + self.bias)
+            if self._sig_gm:
+                self._gm = self._phi * self._gm + self._sig_gm * d[6:9]
+                bias = bias + self._gm
+        else:
+            walk = self.bias + np.cumsum(self._sig_walk * d[:, 3:6], axis=0)
+            prev = np.vstack([self.bias[None], walk[:-1]])
+            self.bias = walk[-1].copy()
+            bias = 0.5 * (prev + walk)
+            if self._sig_gm:
+                from scipy.signal import lfilter
+
+                gm, _ = lfilter([self._sig_gm], [1.0, -self._phi], d[:, 6:9], axis=0,
+                                zi=(self._phi * self._gm)[None, :])
+                self._gm = gm[-1].copy()
+                bias = bias + gm
+        out = w @ self._m.T + bias + self._sig_noise * d[..., 0:3]
         out = quantise(out, self.config.resolution)
-        valid = np.all(np.abs(w2) <= self.config.range, axis=1)
-        out = np.clip(out, -self.config.range, self.config.range)
-        if single:
-            return Reading(t, out[0], bool(valid[0]))
-        return Reading(np.asarray(t), out, valid)
+        rng_ = self.config.range
+        valid = np.all(np.abs(w) <= rng_, axis=-1)
+        out = np.clip(out, -rng_, rng_)
+        return Reading(t, out, bool(valid) if n is None else valid)
 
 
 # ---------------------------------------------------------------------------------------
@@ -249,7 +284,7 @@ class Magnetometer:
     def __init__(self, config: MagnetometerConfig, rng: np.random.Generator):
         _check_rate(config.rate, "magnetometer")
         self.config = config
-        self.rng = rng
+        self._noise = _NormalStream(rng, 3)
         self.period = 1.0 / config.rate
         self._m = _error_matrix(config.scale_factor, config.misalignment)
         self._bias = np.array(config.bias, dtype=float)
@@ -258,7 +293,7 @@ class Magnetometer:
         """Sample the field ``b_body`` (T, body); ``dipole_on`` (A·m², body) is the torquer
         dipole active during the sample (None or zeros when sampled with the torquers off)."""
         b = np.asarray(b_body, dtype=float)
-        out = b @ self._m.T + self._bias + self.config.noise * self.rng.standard_normal(b.shape)
+        out = b @ self._m.T + self._bias + self.config.noise * self._noise.take(_lead(b))
         if dipole_on is not None and self.config.torquer_coupling:
             out = out + self.config.torquer_coupling * np.asarray(dipole_on, dtype=float)
         out = quantise(out, self.config.resolution)
@@ -317,7 +352,7 @@ class CoarseSunSensors:
         if not 0 < config.fov <= math.pi / 2:
             raise ValueError(f"sun_sensors.fov: must be in (0, 90] deg, got {math.degrees(config.fov)} deg")
         self.config = config
-        self.rng = rng
+        self._noise = _NormalStream(rng, n.shape[0])
         self.period = 1.0 / config.rate
         self.normals = n / np.linalg.norm(n, axis=1, keepdims=True)
         self._cos_fov = math.cos(config.fov)
@@ -347,7 +382,7 @@ class CoarseSunSensors:
         out = lit * flux[..., None] if np.ndim(flux) else lit * flux
         if self.config.albedo and albedo_irradiance is not None:
             out = out + np.asarray(albedo_irradiance, dtype=float) / SOLAR_FLUX_1AU
-        out = self.config.scale * out + self.config.noise * self.rng.standard_normal(out.shape)
+        out = self.config.scale * out + self.config.noise * self._noise.take(_lead(s))
         out = quantise(np.maximum(out, 0.0), self.config.resolution)
         return Reading(t, out, np.ones(out.shape[:-1], bool) if out.ndim > 1 else True)
 
@@ -402,7 +437,7 @@ class FineSunSensor:
     def __init__(self, config: FineSunSensorConfig, rng: np.random.Generator):
         _check_rate(config.rate, "fine_sun_sensor")
         self.config = config
-        self.rng = rng
+        self._noise = _NormalStream(rng, 2)
         self.period = 1.0 / config.rate
         self.frame = _sensor_frame(config.boresight, config.x_axis)
         self._cos_fov = math.cos(config.fov)
@@ -411,7 +446,7 @@ class FineSunSensor:
         """Sample the sensor; ``s_body`` unit satellite→Sun (body), ``nu`` illumination."""
         s = np.asarray(s_body, dtype=float) @ self.frame.T
         ang = np.stack([np.arctan2(s[..., 0], s[..., 2]), np.arctan2(s[..., 1], s[..., 2])], axis=-1)
-        ang = ang + self.config.noise * self.rng.standard_normal(ang.shape)
+        ang = ang + self.config.noise * self._noise.take(_lead(s))
         valid = (s[..., 2] >= self._cos_fov) & (np.asarray(nu) >= self.config.min_illumination)
         return Reading(t, ang, valid if np.ndim(valid) else bool(valid))
 
@@ -457,7 +492,7 @@ class StarTracker:
     def __init__(self, config: StarTrackerConfig, rng: np.random.Generator):
         _check_rate(config.rate, "star_tracker")
         self.config = config
-        self.rng = rng
+        self._noise = _NormalStream(rng, 3)
         self.period = 1.0 / config.rate
         self.frame = _sensor_frame(config.boresight, config.x_axis)
         self._sigma = np.array([config.noise_cross, config.noise_cross, config.noise_about])
@@ -476,7 +511,8 @@ class StarTracker:
         """
         from symbolic.quaternion import error_quaternion, qmul
 
-        err = (self.rng.standard_normal(np.shape(q)[:-1] + (3,)) * self._sigma) @ self.frame
+        q = np.asarray(q, dtype=float)
+        err = (self._noise.take(None if q.ndim == 1 else q.shape[0]) * self._sigma) @ self.frame
         qm = qmul(q, error_quaternion(err))
         bore = self.frame[2]
         cos_sun = np.asarray(s_body) @ bore
@@ -518,14 +554,14 @@ class GPS:
     def __init__(self, config: GPSConfig, rng: np.random.Generator):
         _check_rate(config.rate, "gps")
         self.config = config
-        self.rng = rng
+        self._noise = _NormalStream(rng, 6)
         self.period = 1.0 / config.rate
         self._sigma = np.array([config.position_noise] * 3 + [config.velocity_noise] * 3)
 
     def measure(self, t, r_gcrf, v_gcrf) -> Reading:
         """Sample the receiver; ``r_gcrf`` (m) and ``v_gcrf`` (m/s, inertial)."""
         rv = np.concatenate([np.asarray(r_gcrf, float), np.asarray(v_gcrf, float)], axis=-1)
-        out = rv + self._sigma * self.rng.standard_normal(rv.shape)
+        out = rv + self._sigma * self._noise.take(_lead(rv))
         return Reading(t, out, np.ones(out.shape[:-1], bool) if out.ndim > 1 else True)
 
 

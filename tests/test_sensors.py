@@ -143,3 +143,22 @@ def test_gps_noise():
 def test_bad_rate_rejected():
     with pytest.raises(ValueError, match="gyro.rate"):
         S.Gyro(S.GyroConfig(rate=0.0), np.random.default_rng())
+
+
+def test_gyro_batch_equals_sample_by_sample():
+    """One batch of N samples equals N single samples bit for bit (same draws, same
+    recursions, Gauss-Markov bias included)."""
+    cfg = S.GyroConfig(rate=10.0, arw=1e-4, rrw=1e-5, bias_instability=1e-4, bias_correlation_time=5.0)
+    w = np.random.default_rng(9).normal(size=(300, 3))
+    a = S.Gyro(cfg, np.random.default_rng(11)).measure(np.zeros(300), w).value
+    g = S.Gyro(cfg, np.random.default_rng(11))
+    b = np.array([g.measure(0.0, w[k]).value for k in range(300)])
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
+
+
+def test_gyro_bias_instability_stationary_std():
+    """First-order Gauss-Markov bias: stationary std σ_BI within 10 % (1e5 samples at Δt = τ/100)."""
+    cfg = S.GyroConfig(rate=1.0, bias_instability=2e-5, bias_correlation_time=100.0)
+    g = S.Gyro(cfg, np.random.default_rng(12))
+    y = g.measure(np.zeros(100_000), np.zeros((100_000, 3))).value
+    assert np.mean(y[1000:].std(axis=0)) == pytest.approx(2e-5, rel=0.1)
