@@ -27,7 +27,7 @@ from environment._checks import as_vectors
 from environment.time import Epoch
 
 __all__ = ["EnvironmentConfig", "EnvironmentSample", "environment_sample", "albedo_irradiance",
-           "ATMOSPHERES", "ECLIPSE_MODELS"]
+           "AlbedoSources", "albedo_sources", "ATMOSPHERES", "ECLIPSE_MODELS"]
 
 ATMOSPHERES = ("exponential", "harris-priester", "nrlmsis", "none")
 ECLIPSE_MODELS = ("conical", "cylindrical")
@@ -121,6 +121,35 @@ class EnvironmentSample:
     def __getitem__(self, index) -> EnvironmentSample:
         """The sample at a slice or index array of instants."""
         return EnvironmentSample(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
+
+    def interpolate(self, t_new, epoch) -> EnvironmentSample:
+        """The sample at times ``t_new`` (s) inside ``[t[0], t[-1]]``, interpolated.
+
+        Position: cubic Hermite on (r, v) (error ≈ |r| ω⁴ Δt⁴/384, below 1e-6 m for a LEO
+        orbit sampled every 1 s); every other field linearly, unit vectors re-normalised
+        (error ≈ ω² Δt²/8 relative, 1.5e-7 for Δt = 1 s at LEO orbital rate). Julian dates
+        are recomputed exactly from ``epoch``.
+        """
+        t_new = np.asarray(t_new, dtype=float)
+        t = self.t
+        if t_new.size and (t_new.min() < t[0] - 1e-9 or t_new.max() > t[-1] + 1e-9):
+            raise ValueError(f"interpolate: times {t_new.min()}..{t_new.max()} outside {t[0]}..{t[-1]}")
+        i = np.clip(np.searchsorted(t, t_new, side="right") - 1, 0, len(t) - 2)
+        h = (t[i + 1] - t[i])
+        s = ((t_new - t[i]) / h)[:, None]
+        lin = {}
+        for name in ("v", "v_rel", "b_gcrf", "sun_gcrf", "moon_gcrf", "r_sun", "sun_distance", "nu", "rho"):
+            a = getattr(self, name)
+            a2 = a if a.ndim == 2 else a[:, None]
+            out = a2[i] + s * (a2[i + 1] - a2[i])
+            lin[name] = out if a.ndim == 2 else out[:, 0]
+        for name in ("sun_gcrf", "moon_gcrf"):
+            lin[name] = lin[name] / np.linalg.norm(lin[name], axis=1, keepdims=True)
+        s2, s3 = s * s, s * s * s
+        hh = h[:, None]
+        r = ((2 * s3 - 3 * s2 + 1) * self.r[i] + (s3 - 2 * s2 + s) * hh * self.v[i]
+             + (-2 * s3 + 3 * s2) * self.r[i + 1] + (s3 - s2) * hh * self.v[i + 1])
+        return EnvironmentSample(t=t_new, jd_utc=Epoch(epoch).jd_utc(t_new), r=r, **lin)
 
     def as_vector(self) -> np.ndarray:
         """(N, N_ENV) environment input of the CasADi model, in ``ENV_SLOTS`` order."""
@@ -239,3 +268,60 @@ def albedo_irradiance(r, r_sun, jd_utc, normals_gcrf, config: EnvironmentConfig)
         return np.zeros(normals_gcrf.shape[:-1])
     model = _albedo_model(config.albedo_reflectivity, config.albedo_resolution)
     return np.asarray(model.irradiance(r, r_sun, jd_utc, normals_gcrf), dtype=float)
+
+
+@dataclass
+class AlbedoSources:
+    """The sunlit Earth cells a spacecraft sees, as point sources (attitude independent).
+
+    Attributes
+    ----------
+    t : (N,) s
+        Instants.
+    irradiance : (N, M) W/m²
+        Irradiance ``E_c`` of each visible sunlit cell at the spacecraft on a surface facing
+        it (zero-padded to the largest count ``M``).
+    direction : (N, M, 3)
+        Unit vector spacecraft → cell centre, GCRF.
+    """
+
+    t: np.ndarray
+    irradiance: np.ndarray
+    direction: np.ndarray
+
+    def on_normals(self, k: int, normals_gcrf: np.ndarray) -> np.ndarray:
+        """Irradiance (W/m²) at instant ``k`` on surfaces of GCRF unit normals (K, 3):
+        ``Σ_c E_c max(0, n·d̂_c)``, the sum of :class:`environment.albedo.Albedo`."""
+        return np.maximum(normals_gcrf @ self.direction[k].T, 0.0) @ self.irradiance[k]
+
+
+def albedo_sources(t, r, r_sun, jd_utc, config: EnvironmentConfig) -> AlbedoSources:
+    """Per-cell albedo sources at N instants, in one batch, for attitude-dependent surfaces.
+
+    The attitude-independent part of the cell-sum model (which cells are lit and seen, their
+    irradiance and direction) is computed here once per instant; :meth:`AlbedoSources.on_normals`
+    then projects it on any set of normals for a few microseconds, so a sensor can use the
+    exact attitude of each sample. Equals :func:`albedo_irradiance` to rounding.
+
+    Parameters
+    ----------
+    t : (N,) s; r, r_sun : (N, 3) m GCRF; jd_utc : (N,) UTC; config : EnvironmentConfig
+    """
+    from environment import frames
+
+    model = _albedo_model(config.albedo_reflectivity, config.albedo_resolution)
+    r = np.atleast_2d(as_vectors(r, "r"))
+    e = np.asarray(model.cell_irradiance(r, np.atleast_2d(r_sun), np.atleast_1d(jd_utc)))
+    e = e.reshape(r.shape[0], -1)
+    lit = e > 0.0
+    m = max(1, int(lit.sum(axis=1).max()))
+    order = np.argsort(~lit, axis=1, kind="stable")[:, :m]  # lit cells first
+    irr = np.take_along_axis(e, order, axis=1)
+    la, lo = np.meshgrid(model.lat, model.lon, indexing="ij")
+    cells = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], axis=-1).reshape(-1, 3)
+    rot = frames.gcrf_to_itrf(np.atleast_1d(jd_utc))  # ITRF = rot @ GCRF
+    pos = model.radius * np.einsum("nji,nmj->nmi", rot, cells[order])  # GCRF cell centres
+    d = pos - r[:, None, :]
+    d /= np.linalg.norm(d, axis=2, keepdims=True)
+    d[irr == 0.0] = 0.0
+    return AlbedoSources(np.atleast_1d(np.asarray(t, dtype=float)), irr, d)

@@ -21,9 +21,9 @@ ARCSEC = math.pi / 180 / 3600
 EPOCH = Epoch("2020-06-01T00:00:00Z")
 
 
-def trajectory(n=50):
-    """A circular 7000 km polar-ish orbit sampled every 60 s."""
-    t = np.arange(n) * 60.0
+def trajectory(n=50, step=60.0):
+    """A circular 7000 km polar-ish orbit sampled every ``step`` s."""
+    t = np.arange(n) * step
     a = 7.0e6
     w = math.sqrt(3.986004418e14 / a**3)
     inc = math.radians(97.0)
@@ -139,3 +139,37 @@ def test_albedo_off_is_zero():
     t, r, v = trajectory(2)
     out = albedo_irradiance(r, r, np.full(2, 2459000.5), np.zeros((2, 6, 3)), EnvironmentConfig(albedo=False))
     assert out.shape == (2, 6) and np.all(out == 0)
+
+
+def test_interpolated_sample_matches_exact():
+    """A sample every 1 s interpolated to 0.1 s matches the exact sample along a real orbit:
+    position < 1e-3 m, field < 0.05 nT, Sun direction < 1e-9 rad, density < 1e-6 relative."""
+    t, r, v = trajectory(601, 1.0)
+    cfg = EnvironmentConfig(atmosphere="harris-priester")
+    coarse = environment_sample(t, r, v, EPOCH, cfg)
+    tf, rf, vf = trajectory(6001, 0.1)
+    exact = environment_sample(tf, rf, vf, EPOCH, cfg)
+    fine = coarse.interpolate(tf, EPOCH)
+    assert np.abs(fine.r - exact.r).max() < 1e-3
+    assert np.abs(fine.b_gcrf - exact.b_gcrf).max() < 0.05e-9
+    assert angle(fine.sun_gcrf, exact.sun_gcrf).max() < 1e-9
+    np.testing.assert_allclose(fine.rho, exact.rho, rtol=1e-6)
+    np.testing.assert_array_equal(fine.jd_utc, exact.jd_utc)
+
+
+def test_albedo_sources_equal_albedo_model():
+    """Projected point sources equal environment.albedo.Albedo.irradiance on random normals (1e-9 rel)."""
+    pytest.importorskip("environment.albedo")
+    t, r, v = trajectory(8)
+    cfg = EnvironmentConfig(atmosphere="none", albedo_resolution=5.0)
+    env = environment_sample(t, r, v, EPOCH, cfg)
+    rng = np.random.default_rng(3)
+    normals = rng.normal(size=(8, 6, 3))
+    normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    exact = albedo_irradiance(env.r, env.r_sun, env.jd_utc, normals, cfg)
+    from environment.sample import albedo_sources
+
+    src = albedo_sources(t, env.r, env.r_sun, env.jd_utc, cfg)
+    got = np.array([src.on_normals(k, normals[k]) for k in range(8)])
+    assert np.max(exact) > 10.0  # some albedo is seen on the day side
+    np.testing.assert_allclose(got, exact, rtol=1e-9, atol=1e-9)
