@@ -163,15 +163,16 @@ class Wheels:
         """Net torque on each rotor (N·m) held over the next period, from the commanded motor
         torques ``tau_cmd`` (N·m) and the rotor speeds relative to the body ``speed`` (rad/s)
         at its start."""
-        cmd = np.clip(np.asarray(tau_cmd, dtype=float), -self.max_torque, self.max_torque)
-        w = np.asarray(speed, dtype=float)
+        mt = self.max_torque
+        cmd = np.minimum(np.maximum(tau_cmd, -mt), mt)
+        w = speed
         cmd = np.where((np.abs(w) >= self.max_speed) & (cmd * w > 0), 0.0, cmd)
         tau0 = self.motor_torque
         mean_motor = cmd + (tau0 - cmd) * self._mean_w
         self.motor_torque = cmd + (tau0 - cmd) * self._decay
         friction = -self.viscous * w - self.coulomb * np.sign(w)
         cap = self.inertia * np.abs(w) / self.period
-        friction = np.clip(friction, -cap, cap)
+        friction = np.minimum(np.maximum(friction, -cap), cap)
         return mean_motor + friction
 
 

@@ -83,6 +83,7 @@ def summarize(data: dict, meta: dict) -> dict:
                                 if wheel is not None and wheel.size else 0.0),
         "max_dipole_Am2": float(np.max(np.linalg.norm(data["dipole"], axis=1))) if len(t) else 0.0,
         "final_mode": meta.get("final_mode", ""),
+        "compiled": meta.get("compiled", False),
     }
 
 

@@ -125,6 +125,14 @@ class Scenario:
         ``fsw_period`` respectively).
     seed : int
         Seeds every random draw of the run.
+    env_step : float
+        The environment sample is evaluated exactly every ``env_step`` s (a divisor of the
+        flight-software period, a multiple of ``dt``) and interpolated to the dynamics grid
+        (:meth:`environment.sample.EnvironmentSample.interpolate`); ``env_step == dt``
+        evaluates it at every dynamics step.
+    albedo_step : float
+        Albedo sources are evaluated every ``albedo_step`` s; each coarse-sun-sensor sample
+        uses the nearest (with the exact attitude of the sample).
     orbit : OrbitSpec
     environment : EnvironmentConfig
     disturbances : tuple of str
@@ -146,6 +154,8 @@ class Scenario:
     epoch: Epoch
     duration: float
     dt: float
+    env_step: float
+    albedo_step: float
     fsw_period: float
     log_period: float
     seed: int
@@ -168,6 +178,11 @@ class Scenario:
     def steps(self) -> int:
         """Flight-software steps in the run."""
         return int(math.floor(self.duration / self.fsw_period + 1e-9))
+
+    @property
+    def env_every(self) -> int:
+        """Dynamics steps per exact environment evaluation."""
+        return int(round(self.env_step / self.dt))
 
     @property
     def log_every(self) -> int:
@@ -204,16 +219,17 @@ class Scenario:
         dt = tm.number("dynamics_step", "time", positive=True)
         fsw_rate = tm.number("fsw_rate", "frequency", positive=True)
         log_rate = tm.number("log_rate", "frequency", default=fsw_rate, positive=True)
-        tm.finish()
+        env_step = tm.number("environment_step", "time", default=dt, positive=True)
         fsw_period, log_period = 1.0 / fsw_rate, 1.0 / log_rate
-        ratio = fsw_period / dt
-        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-            raise tm.error("fsw_rate", f"the flight-software period {fsw_period:g} s must be a whole "
-                           f"multiple of dynamics_step {dt:g} s")
-        lr = log_period / fsw_period
-        if abs(lr - round(lr)) > 1e-9 * lr or round(lr) < 1:
-            raise tm.error("log_rate", f"the log period {log_period:g} s must be a whole multiple of "
-                           f"the flight-software period {fsw_period:g} s")
+        for key, big, small, what in (
+            ("environment_step", env_step, dt, "dynamics_step"),
+            ("fsw_rate", fsw_period, env_step, "environment_step"),
+            ("log_rate", log_period, fsw_period, "the flight-software period"),
+        ):
+            ratio = big / small
+            if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+                raise tm.error(key, f"its period {big:g} s must be a whole multiple of {what} ({small:g} s)")
+        tm.finish()
 
         orbit = _orbit(root.table("orbit", required=True))
         epoch_text = sc.raw("epoch", default=None)
@@ -239,7 +255,7 @@ class Scenario:
             raise sc.error("duration", f"shorter than one flight-software period ({fsw_period:g} s)")
         sc.finish()
 
-        environment, disturbances = _environment(root.table("environment", required=True))
+        environment, disturbances, albedo_step = _environment(root.table("environment", required=True))
         spacecraft = spacecraft_from_table(root.table("spacecraft", required=True), fsw_period)
         q0, omega0 = _attitude(root.table("attitude", required=True))
         fsw = _fsw(root.table("flight_software", required=True))
@@ -251,10 +267,10 @@ class Scenario:
         else:
             detumble_rate, settle_time = math.radians(0.5), 0.0
         root.finish()
-        return cls(name=name, source=source, epoch=epoch, duration=duration, dt=dt,
+        return cls(name=name, source=source, epoch=epoch, duration=duration, dt=dt, env_step=env_step,
                    fsw_period=fsw_period, log_period=log_period, seed=seed, orbit=orbit,
                    environment=environment, disturbances=disturbances, spacecraft=spacecraft,
-                   q0=q0, omega0=omega0, fsw=fsw, detumble_rate=detumble_rate,
+                   q0=q0, omega0=omega0, fsw=fsw, detumble_rate=detumble_rate, albedo_step=albedo_step,
                    settle_time=settle_time)
 
 
@@ -306,7 +322,7 @@ def _orbit(t: Table) -> OrbitSpec:
     return OrbitSpec(prop, elements=elements)
 
 
-def _environment(t: Table) -> tuple[EnvironmentConfig, tuple]:
+def _environment(t: Table) -> tuple[EnvironmentConfig, tuple, float]:
     refl = t.raw("albedo_reflectivity", default="toms")
     if not (isinstance(refl, str) or (isinstance(refl, (int, float)) and not isinstance(refl, bool))):
         raise t.error("albedo_reflectivity", f"expected 'toms', 'ceres' or a number, got {refl!r}")
@@ -327,6 +343,7 @@ def _environment(t: Table) -> tuple[EnvironmentConfig, tuple]:
         if isinstance(exc, ScenarioError):
             raise
         raise t.error("albedo_reflectivity", str(exc)) from None
+    albedo_step = t.number("albedo_step", "time", default=10.0, positive=True)
     d = t.table("disturbances")
     if d is None:
         dist = DISTURBANCES
@@ -334,7 +351,7 @@ def _environment(t: Table) -> tuple[EnvironmentConfig, tuple]:
         dist = tuple(k for k in DISTURBANCES if d.boolean(k, default=True))
         d.finish()
     t.finish()
-    return cfg, dist
+    return cfg, dist, albedo_step
 
 
 def _attitude(t: Table) -> tuple[np.ndarray, np.ndarray]:

@@ -235,10 +235,11 @@ class Gyro:
                 self._gm = gm[-1].copy()
                 bias = bias + gm
         out = w @ self._m.T + bias + self._sig_noise * d[..., 0:3]
-        out = quantise(out, self.config.resolution)
-        rng_ = self.config.range
-        valid = np.all(np.abs(w) <= rng_, axis=-1)
-        out = np.clip(out, -rng_, rng_)
+        if self.config.resolution:
+            out = quantise(out, self.config.resolution)
+        lim = self.config.range
+        valid = (np.abs(w) <= lim).all(axis=-1)
+        out = np.minimum(np.maximum(out, -lim), lim)
         return Reading(t, out, bool(valid) if n is None else valid)
 
 
@@ -296,9 +297,11 @@ class Magnetometer:
         out = b @ self._m.T + self._bias + self.config.noise * self._noise.take(_lead(b))
         if dipole_on is not None and self.config.torquer_coupling:
             out = out + self.config.torquer_coupling * np.asarray(dipole_on, dtype=float)
-        out = quantise(out, self.config.resolution)
-        valid = np.all(np.abs(out) < self.config.range, axis=-1)
-        out = np.clip(out, -self.config.range, self.config.range)
+        if self.config.resolution:
+            out = quantise(out, self.config.resolution)
+        lim = self.config.range
+        valid = (np.abs(out) < lim).all(axis=-1)
+        out = np.minimum(np.maximum(out, -lim), lim)
         return Reading(t, out, valid if out.ndim > 1 else bool(valid))
 
 

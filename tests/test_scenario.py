@@ -75,7 +75,7 @@ def test_minimal_file_and_suffixes(tmp_path):
     (("mass_kg = 1.0", ""), "spacecraft.mass: required key missing"),
     (("inertia = [0.002, 0.002, 0.002]", "inertia = [0.001, 0.001, 0.003]"),
      "spacecraft.inertia: principal moments"),
-    (("fsw_rate_hz = 2", "fsw_rate_hz = 3"), "time.fsw_rate: the flight-software period"),
+    (("fsw_rate_hz = 2", "fsw_rate_hz = 3"), "time.fsw_rate: its period 0.333333 s must be a whole multiple of environment_step"),
     (('type = "none"', 'type = "magic"'), "flight_software.type: unknown flight software 'magic'"),
     (('atmosphere = "exponential"', 'atmosphere = "jacchia"'), "environment.atmosphere: expected one of"),
     (("[attitude]", "[attitude]\nquaternion = [1, 1, 0, 0]"),
