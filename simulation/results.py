@@ -125,8 +125,8 @@ class Results:
         """One row per log instant; vector fields become ``name_0``, ``name_1``, … columns."""
         cols, names = [], []
         n = len(self.data["t"])
-        for k, a in self.data.items():
-            a = np.asarray(a)
+        for k in ["t", *(k for k in self.data if k != "t")]:
+            a = np.asarray(self.data[k])
             if a.ndim == 0 or a.shape[0] != n or a.dtype.kind not in "fiub":
                 continue
             flat = a.reshape(n, -1).astype(float)

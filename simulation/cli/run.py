@@ -28,8 +28,9 @@ def _fmt(x, unit="", digits=3) -> str:
     return "n/a" if x is None else f"{x:.{digits}g}{unit}"
 
 
-def print_summary(summary: dict, out: str, file=sys.stdout) -> None:
+def print_summary(summary: dict, out: str, file=None) -> None:
     """A few lines of a run's summary.json."""
+    file = file or sys.stdout
     s = summary
     pe, ee = s["pointing_error_deg"], s["estimation_error_deg"]
     print(f"scenario          {s['scenario']}", file=file)
