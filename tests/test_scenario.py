@@ -122,3 +122,26 @@ def test_bad_tle_checksum(tmp_path):
     text = MINIMAL.replace("0  9997", "0  9998")
     with pytest.raises(ScenarioError, match=r"orbit\.tle: .*checksum"):
         Scenario.from_toml(write(tmp_path, text))
+
+
+def test_complete_example_of_the_docs_loads_and_runs():
+    """The example of docs/scenario.md loads, with every section converted, and runs briefly."""
+    import pathlib
+    import re
+
+    from simulation._config import tomllib
+    from simulation.simulator import run
+
+    doc = (pathlib.Path(__file__).parents[1] / "docs" / "scenario.md").read_text()
+    text = re.findall(r"```toml\n(.*?)```", doc, re.S)[-1]
+    s = Scenario.from_dict(tomllib.loads(text), source="docs/scenario.md")
+    assert s.duration == 1800.0 and s.dt == 0.05 and s.fsw_period == 0.25 and s.env_every == 5
+    assert s.orbit.elements["a"] == pytest.approx(6378137.0 + 550e3)
+    assert s.disturbances == ("gravity_gradient", "drag", "residual_dipole")
+    assert s.spacecraft.wheel_speed0[0] == pytest.approx(1000 * 2 * math.pi / 60)
+    assert s.spacecraft.sensors.star_tracker.noise_cross == pytest.approx(math.radians(10 / 3600))
+    assert s.environment.albedo_reflectivity == 0.3 and s.albedo_step == 20.0
+    assert s.settle_time == 600.0 and s.fsw.options == {"gain": 2e-5}
+    res = run(s.replace(duration=5.0), progress=False, compiled=False)
+    assert res.star_tracker.shape == (5, 4) and res.gps.shape == (5, 6)  # logged at 1 Hz
+    assert res.fine_sun_sensor.shape == (5, 2) and res.sun_sensors.shape == (5, 2)
