@@ -73,17 +73,19 @@ class Magnetorquers:
         self.max_dipole = m
         self.period = period
         self.duty = 1.0 - config.off_time / period if config.time_sharing else 1.0
+        if config.pwm_levels:
+            self._step = m / config.pwm_levels
+            self._inv_step = 1.0 / self._step
 
     def apply(self, m_cmd) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(m_on, m_mean)``: the dipole while the coils are on and its mean over the
         period (what the dynamics integrate), both A·m², body frame."""
         m = np.asarray(m_cmd, dtype=float)
-        ratio = float(np.max(np.abs(m) / self.max_dipole))
+        ratio = (np.abs(m) / self.max_dipole).max()
         if ratio > 1.0:
             m = m / ratio
         if self.config.pwm_levels:
-            step = self.max_dipole / self.config.pwm_levels
-            m = np.round(m / step) * step
+            m = np.rint(m * self._inv_step) * self._step
         return m, self.duty * m
 
 
@@ -154,6 +156,11 @@ class Wheels:
             self._decay = np.where(tc > 0, np.exp(-period / np.where(tc > 0, tc, 1.0)), 0.0)
             self._mean_w = np.where(tc > 0, tc / period * (1.0 - self._decay), 0.0)
         self.motor_torque = np.zeros(n)
+        self._params = [
+            tuple(float(a[i]) for a in (self.max_torque, self.max_speed, self.viscous, self.coulomb,
+                                        self._decay, self._mean_w, self.inertia / period))
+            for i in range(n)
+        ]
 
     @property
     def count(self) -> int:
@@ -163,17 +170,20 @@ class Wheels:
         """Net torque on each rotor (N·m) held over the next period, from the commanded motor
         torques ``tau_cmd`` (N·m) and the rotor speeds relative to the body ``speed`` (rad/s)
         at its start."""
-        mt = self.max_torque
-        cmd = np.minimum(np.maximum(tau_cmd, -mt), mt)
-        w = speed
-        cmd = np.where((np.abs(w) >= self.max_speed) & (cmd * w > 0), 0.0, cmd)
-        tau0 = self.motor_torque
-        mean_motor = cmd + (tau0 - cmd) * self._mean_w
-        self.motor_torque = cmd + (tau0 - cmd) * self._decay
-        friction = -self.viscous * w - self.coulomb * np.sign(w)
-        cap = self.inertia * np.abs(w) / self.period
-        friction = np.minimum(np.maximum(friction, -cap), cap)
-        return mean_motor + friction
+        # a few wheels: plain float arithmetic per wheel beats numpy's per-call overhead
+        out = np.empty(len(self._params))
+        motor = self.motor_torque
+        for i, (mt, ms, cv, cc, decay, mean_w, cap) in enumerate(self._params):
+            c = min(max(float(tau_cmd[i]), -mt), mt)
+            w = float(speed[i])
+            if abs(w) >= ms and c * w > 0:
+                c = 0.0
+            lag = motor[i] - c
+            motor[i] = c + lag * decay
+            f = -cv * w - (cc if w > 0 else -cc if w < 0 else 0.0)
+            lim = cap * abs(w)
+            out[i] = c + lag * mean_w + min(max(f, -lim), lim)
+        return out
 
 
 def rpm(rad_s) -> np.ndarray:

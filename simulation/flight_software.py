@@ -254,6 +254,7 @@ class BDot(FlightSoftware):
                                   float(np.min(np.linalg.eigvalsh(context.inertia))))
         self._last = None
         self._mode = "detumble"
+        self._no_wheels = np.zeros(context.n_wheels)
 
     def step(self, t, measurements):
         mag = measurements.magnetometer
@@ -265,10 +266,10 @@ class BDot(FlightSoftware):
             return self.zero_commands()
         bdot = (b - last[1]) / (mag.t - last[0])
         b2 = float(b @ b)
-        rate = measurements.gyro.value if measurements.gyro is not None else None
-        rate_mag = float(np.linalg.norm(rate)) if rate is not None else math.sqrt(float(bdot @ bdot) / b2)
-        self._mode = "detumbled" if rate_mag < self.detumbled_rate else "detumble"
-        return Commands(-(self.gain / b2) * bdot, np.zeros(self.context.n_wheels))
+        gyro = measurements.gyro
+        rate2 = float(gyro.value @ gyro.value) if gyro is not None else float(bdot @ bdot) / b2
+        self._mode = "detumbled" if rate2 < self.detumbled_rate**2 else "detumble"
+        return Commands(-(self.gain / b2) * bdot, self._no_wheels)
 
     def telemetry(self):
         return Telemetry(mode=self._mode)

@@ -96,34 +96,39 @@ def quantise(x: np.ndarray, step: float) -> np.ndarray:
     """Round ``x`` to the nearest multiple of ``step`` (no-op for ``step == 0``)."""
     if step <= 0.0:
         return x
-    return np.round(x / step) * step
+    return np.rint(x / step) * step
 
 
-class _NormalStream:
-    """Standard normal draws of fixed width served from blocks (one generator call per block).
+class _RowStream:
+    """Rows of a random sequence served from blocks made by ``produce(n) -> (n, width)``.
 
-    The sequence does not depend on how the samples are requested: one batch of N equals N
-    single requests, so a sensor sampled in a loop or in one batch gives the same numbers.
+    The sequence does not depend on how the rows are requested (one batch of N equals N
+    single requests), so a sensor sampled in a loop or in one batch gives the same numbers,
+    and a sensor's per-sample cost is a slice.
     """
 
-    def __init__(self, rng: np.random.Generator, width: int, block: int = 2048):
-        self.rng = rng
-        self.width = width
+    def __init__(self, produce, block: int = 2048):
+        self.produce = produce
         self.block = block
-        self._buf = np.empty((0, width))
+        self._buf = None
         self._pos = 0
 
     def take(self, n: int | None = None) -> np.ndarray:
-        """``(width,)`` draws for ``n=None``, else ``(n, width)``."""
+        """One row for ``n=None``, else ``(n, width)``."""
         m = 1 if n is None else n
-        if self._pos + m > len(self._buf):
-            rest = self._buf[self._pos:]
-            fresh = self.rng.standard_normal((max(self.block, m - len(rest)), self.width))
-            self._buf = np.vstack([rest, fresh]) if len(rest) else fresh
+        if self._buf is None or self._pos + m > len(self._buf):
+            rest = None if self._buf is None else self._buf[self._pos:]
+            fresh = self.produce(max(self.block, m - (0 if rest is None else len(rest))))
+            self._buf = fresh if rest is None or not len(rest) else np.vstack([rest, fresh])
             self._pos = 0
         out = self._buf[self._pos:self._pos + m]
         self._pos += m
         return out[0] if n is None else out
+
+
+def _NormalStream(rng: np.random.Generator, width: int) -> _RowStream:
+    """Standard normal draws, ``width`` per row."""
+    return _RowStream(lambda n: rng.standard_normal((n, width)))
 
 
 def _lead(x: np.ndarray) -> int | None:
@@ -195,10 +200,12 @@ class Gyro:
     def __init__(self, config: GyroConfig, rng: np.random.Generator):
         _check_rate(config.rate, "gyro")
         self.config = config
-        self._noise = _NormalStream(rng, 9 if config.bias_instability > 0 else 6)
+        self._rng = rng
         self.period = 1.0 / config.rate
-        self.bias = np.array(config.bias, dtype=float)
+        self._bias = np.array(config.bias, dtype=float)  # random-walk bias after the last block
         self._gm = np.zeros(3)
+        self._errors = _RowStream(self._error_block)
+        self.bias = self._bias.copy()
         self._m = _error_matrix(config.scale_factor, config.misalignment)
         dt = self.period
         self._sig_noise = math.sqrt(config.arw**2 / dt + config.rrw**2 * dt / 12.0)
@@ -210,36 +217,41 @@ class Gyro:
             self._phi = 0.0
             self._sig_gm = 0.0
 
+    def _error_block(self, n: int) -> np.ndarray:
+        """(n, 6): additive output error (mean bias + white noise) and the mean bias of the
+        next ``n`` samples, the bias recursions run along the block."""
+        d = self._rng.standard_normal((n, 9 if self._sig_gm else 6))
+        walk = self._bias + np.cumsum(self._sig_walk * d[:, 3:6], axis=0)
+        prev = np.vstack([self._bias[None], walk[:-1]])
+        self._bias = walk[-1].copy()
+        bias = 0.5 * (prev + walk)
+        if self._sig_gm:
+            from scipy.signal import lfilter
+
+            gm, _ = lfilter([self._sig_gm], [1.0, -self._phi], d[:, 6:9], axis=0,
+                            zi=(self._phi * self._gm)[None, :])
+            self._gm = gm[-1].copy()
+            bias = bias + gm
+        return np.hstack([bias + self._sig_noise * d[:, 0:3], bias])
+
     def measure(self, t, omega_b) -> Reading:
-        """Sample the body rate ``omega_b`` (rad/s, body) at time(s) ``t`` (s)."""
+        """Sample the body rate ``omega_b`` (rad/s, body) at time(s) ``t`` (s).
+
+        After the call, ``self.bias`` holds the true mean bias of the (last) sample, rad/s.
+        """
         w = np.asarray(omega_b, dtype=float)
         n = _lead(w)
-        d = self._noise.take(n)
-        if n is None:  # one sample: the recursion in closed form
-            b_prev = self.bias
-            self.bias = b_prev + self._sig_walk * d[3:6]
-            bias = 0.5 * (b_prev + self.bias)
-            if self._sig_gm:
-                self._gm = self._phi * self._gm + self._sig_gm * d[6:9]
-                bias = bias + self._gm
-        else:
-            walk = self.bias + np.cumsum(self._sig_walk * d[:, 3:6], axis=0)
-            prev = np.vstack([self.bias[None], walk[:-1]])
-            self.bias = walk[-1].copy()
-            bias = 0.5 * (prev + walk)
-            if self._sig_gm:
-                from scipy.signal import lfilter
-
-                gm, _ = lfilter([self._sig_gm], [1.0, -self._phi], d[:, 6:9], axis=0,
-                                zi=(self._phi * self._gm)[None, :])
-                self._gm = gm[-1].copy()
-                bias = bias + gm
-        out = w @ self._m.T + bias + self._sig_noise * d[..., 0:3]
+        e = self._errors.take(n)
+        self.bias = e[..., 3:6] if n is None else e[-1, 3:6]
+        out = w @ self._m.T + e[..., 0:3]
         if self.config.resolution:
             out = quantise(out, self.config.resolution)
         lim = self.config.range
-        valid = (np.abs(w) <= lim).all(axis=-1)
-        out = np.minimum(np.maximum(out, -lim), lim)
+        if lim < math.inf:
+            valid = (np.abs(w) <= lim).all(axis=-1)
+            out = np.minimum(np.maximum(out, -lim), lim)
+        else:
+            valid = np.ones(w.shape[:-1], bool)
         return Reading(t, out, bool(valid) if n is None else valid)
 
 
@@ -285,16 +297,16 @@ class Magnetometer:
     def __init__(self, config: MagnetometerConfig, rng: np.random.Generator):
         _check_rate(config.rate, "magnetometer")
         self.config = config
-        self._noise = _NormalStream(rng, 3)
         self.period = 1.0 / config.rate
         self._m = _error_matrix(config.scale_factor, config.misalignment)
-        self._bias = np.array(config.bias, dtype=float)
+        bias = np.array(config.bias, dtype=float)
+        self._errors = _RowStream(lambda n: bias + config.noise * rng.standard_normal((n, 3)))
 
     def measure(self, t, b_body, dipole_on=None) -> Reading:
         """Sample the field ``b_body`` (T, body); ``dipole_on`` (A·m², body) is the torquer
         dipole active during the sample (None or zeros when sampled with the torquers off)."""
         b = np.asarray(b_body, dtype=float)
-        out = b @ self._m.T + self._bias + self.config.noise * self._noise.take(_lead(b))
+        out = b @ self._m.T + self._errors.take(_lead(b))
         if dipole_on is not None and self.config.torquer_coupling:
             out = out + self.config.torquer_coupling * np.asarray(dipole_on, dtype=float)
         if self.config.resolution:
@@ -355,7 +367,8 @@ class CoarseSunSensors:
         if not 0 < config.fov <= math.pi / 2:
             raise ValueError(f"sun_sensors.fov: must be in (0, 90] deg, got {math.degrees(config.fov)} deg")
         self.config = config
-        self._noise = _NormalStream(rng, n.shape[0])
+        k = n.shape[0]
+        self._noise = _RowStream(lambda m: config.noise * rng.standard_normal((m, k)))
         self.period = 1.0 / config.rate
         self.normals = n / np.linalg.norm(n, axis=1, keepdims=True)
         self._cos_fov = math.cos(config.fov)
@@ -380,13 +393,16 @@ class CoarseSunSensors:
         """
         s = np.asarray(s_body, dtype=float)
         c = s @ self.normals.T
-        lit = np.where(c >= self._cos_fov, c, 0.0)
+        lit = c * (c >= self._cos_fov)
         flux = np.asarray(nu, dtype=float) * (AU / np.asarray(sun_distance, dtype=float)) ** 2
         out = lit * flux[..., None] if np.ndim(flux) else lit * flux
         if self.config.albedo and albedo_irradiance is not None:
-            out = out + np.asarray(albedo_irradiance, dtype=float) / SOLAR_FLUX_1AU
-        out = self.config.scale * out + self.config.noise * self._noise.take(_lead(s))
-        out = quantise(np.maximum(out, 0.0), self.config.resolution)
+            out = out + np.asarray(albedo_irradiance, dtype=float) * (1.0 / SOLAR_FLUX_1AU)
+        if self.config.scale != 1.0:
+            out = self.config.scale * out
+        out = np.maximum(out + self._noise.take(_lead(s)), 0.0)
+        if self.config.resolution:
+            out = quantise(out, self.config.resolution)
         return Reading(t, out, np.ones(out.shape[:-1], bool) if out.ndim > 1 else True)
 
 

@@ -79,6 +79,10 @@ def build_step_function(model, dt: float, substeps: int) -> ca.Function:
     return g.expand()
 
 
+_COMPILED: dict = {}
+"""Compiled period functions of this process, by (spacecraft, disturbances, dt, substeps)."""
+
+
 def compile_step_function(g: ca.Function) -> tuple[ca.Function, bool]:
     """``g`` compiled to C (gcc, cached by the hash of its source under
     ``symbolic.codegen.default_cache_dir()``) and loaded, and True; or ``g`` itself and
@@ -156,6 +160,10 @@ def _generators(seed: int) -> dict[str, np.random.Generator]:
 
 def _check_commands(cmd, nw: int, t: float) -> None:
     """Reject commands of the wrong shape or with NaN, naming the field and the time."""
+    d, w = getattr(cmd, "dipole", None), getattr(cmd, "wheel_torque", None)
+    if (type(d) is np.ndarray and type(w) is np.ndarray and d.shape == (3,) and w.shape == (nw,)
+            and np.isfinite(d.sum() + w.sum())):
+        return  # the common case, cheaply
     for name, n in (("dipole", 3), ("wheel_torque", nw)):
         a = getattr(cmd, name, None)
         if np.shape(a) != (n,):
@@ -224,10 +232,13 @@ def run(scenario: Scenario, progress: bool = True, flight_software=None, compile
     spacecraft = sc_cfg.to_spacecraft()
     model = SpacecraftModel(spacecraft, disturbances=scn.disturbances)
     nsub, steps, period = scn.substeps, scn.steps, scn.fsw_period
-    gfun = build_step_function(model, scn.dt, nsub)
-    is_compiled = False
-    if compiled:
-        gfun, is_compiled = compile_step_function(gfun)
+    import pickle
+
+    key = (pickle.dumps(spacecraft), scn.disturbances, scn.dt, nsub, compiled)
+    if key not in _COMPILED:
+        gfun = build_step_function(model, scn.dt, nsub)
+        _COMPILED[key] = compile_step_function(gfun) if compiled else (gfun, False)
+    gfun, is_compiled = _COMPILED[key]
     step_fn = FastFunction(gfun, copy=False)
     propagator, offset = scn.orbit.build(scn.epoch)
     onboard_igrf = IGRF(scn.fsw.onboard_igrf_degree)
@@ -274,6 +285,9 @@ def run(scenario: Scenario, progress: bool = True, flight_software=None, compile
         log[name] = np.full((n_log, width), nan)
         log[f"{name}_valid"] = np.zeros(n_log, dtype=bool)
         log[f"{name}_t"] = np.full(n_log, nan)
+    gyro = sensors.get("gyro")
+    if gyro is not None:
+        log["gyro_bias"] = np.full((n_log, 3), nan)
     cov_log = None
     latest = dict.fromkeys(SENSOR_CLASSES)
     due = [(name, s, 0.0) for name, s in sensors.items()]
@@ -344,6 +358,8 @@ def run(scenario: Scenario, progress: bool = True, flight_software=None, compile
                     log[name][li] = rd.value
                     log[f"{name}_valid"][li] = rd.valid
                     log[f"{name}_t"][li] = rd.t
+                if gyro is not None:
+                    log["gyro_bias"][li] = gyro.bias
                 tm = fsw.telemetry()
                 log["mode"][li] = tm.mode
                 est = tm.estimate

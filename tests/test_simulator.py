@@ -124,3 +124,27 @@ class BadFSW(FlightSoftware):
 def test_wrong_command_shape_is_reported():
     with pytest.raises(ValueError, match="dipole"):
         run(short(5.0), progress=False, flight_software=BadFSW())
+
+
+def test_compiled_equals_virtual_machine():
+    """The C-compiled period function and the CasADi VM give the same run to 1e-12."""
+    s = short(30.0)
+    a = run(s, progress=False, compiled=True)
+    b = run(s, progress=False, compiled=False)
+    assert b.summary["compiled"] is False
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.omega, b.omega, rtol=0, atol=1e-12)
+
+
+def test_logged_gyro_bias_is_the_truth_behind_the_reading():
+    """gyro − (1 + s) R ω equals the logged bias to within the white noise (≤ 6σ)."""
+    s = short(60.0)
+    res = run(s, progress=False)
+    g = s.spacecraft.sensors.gyro
+    sigma = math.sqrt(g.arw**2 * g.rate + g.rrw**2 / g.rate / 12)
+    from simulation.sensors import misalignment_matrix
+
+    m = np.diag(1 + np.asarray(g.scale_factor)) @ misalignment_matrix(g.misalignment).T
+    resid = res.gyro - res.omega @ m.T - res.gyro_bias
+    assert np.abs(resid).max() < 6 * sigma + g.resolution
+    np.testing.assert_allclose(res.gyro_bias[0], g.bias, atol=1e-6)

@@ -1,0 +1,61 @@
+"""Closed-loop simulator throughput: one orbit of the default AAUSAT-II scenario, and a day.
+
+One orbit (≈ 96.5 min) with a 0.1 s dynamics step, IGRF degree 13, all four disturbance
+torques, Earth albedo on six coarse sun sensors, magnetometer and gyro, B-dot flight
+software (the estimator and controller helpers are not in this build), at 1 Hz and at
+10 Hz flight software; the environment evaluated every 1 s (interpolated) and at every
+0.1 s step. Then a one-day run: wall time and peak traced memory (tracemalloc).
+Wall times include building the model (the compiled dynamics come from the on-disk cache,
+warmed by the first run).
+"""
+
+from __future__ import annotations
+
+import time
+import tracemalloc
+
+from benchmarks._harness import Row
+from simulation.scenario import Scenario
+from simulation.simulator import run as simulate
+
+
+def _best(scenario, repeat: int = 3) -> tuple[float, object]:
+    best, res = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        res = simulate(scenario, progress=False)
+        best = min(best, time.perf_counter() - t0)
+    return best, res
+
+
+def run() -> list[Row]:
+    base = Scenario.default()
+    simulate(base.replace(duration=10.0), progress=False)  # compile / warm the cache
+    rows = []
+    cases = [
+        ("1 orbit, 0.1 s dynamics, 1 Hz FSW, environment every 1 s", base),
+        ("1 orbit, 0.1 s dynamics, 1 Hz FSW, environment every 0.1 s", base.replace(env_step=0.1)),
+        ("1 orbit, 0.1 s dynamics, 10 Hz FSW", base.replace(fsw_period=0.1, log_period=0.1, env_step=0.1)),
+    ]
+    for name, scn in cases:
+        wall, res = _best(scn)
+        steps = res.summary["dynamics_steps"]
+        rows.append(Row("simulator", name, wall, "s", f"{wall / steps * 1e6:.1f} us/dynamics step, "
+                        f"x{res.summary['sim_duration_s'] / wall:.0f} real time"))
+    day = base.replace(duration=86400.0)
+    t0 = time.perf_counter()
+    simulate(day, progress=False)
+    wall = time.perf_counter() - t0
+    rows.append(Row("simulator", "1 day, 0.1 s dynamics, 1 Hz FSW and log", wall, "s",
+                    f"x{86400 / wall:.0f} real time"))
+    tracemalloc.start()
+    simulate(base.replace(duration=86400.0, log_period=10.0), progress=False)
+    _, peak10 = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    tracemalloc.start()
+    simulate(day, progress=False)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    rows.append(Row("simulator", "1 day peak traced memory, log 1 Hz", peak / 2**20, "MiB"))
+    rows.append(Row("simulator", "1 day peak traced memory, log 0.1 Hz", peak10 / 2**20, "MiB"))
+    return rows
