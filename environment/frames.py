@@ -279,7 +279,7 @@ def geodetic_to_itrf(lat, lon, h):
     bad = ~(np.abs(lat) <= np.pi / 2 + 1e-12)
     if np.any(bad):
         v = np.atleast_1d(lat)[np.atleast_1d(bad)][0]
-        raise ValueError(f"latitude {np.degrees(v)!r} deg is outside [-90, 90] deg")
+        raise ValueError(f"latitude {float(np.degrees(v))!r} deg is outside [-90, 90] deg")
     lat = np.clip(lat, -np.pi / 2, np.pi / 2)
     lat, lon, h = np.broadcast_arrays(lat, lon, h)
     return erfa.gd2gce(WGS84_A, WGS84_F, lon, lat, h)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import re
+import warnings
 
 import erfa
 import numpy as np
@@ -138,7 +139,10 @@ class Epoch:
             return
         y, mo, d, h, mi, s = self._parse(value)
         try:
-            u1, u2 = erfa.dtf2d("UTC", y, mo, d, h, mi, s)
+            with warnings.catch_warnings():
+                # ERFA flags years before 1960 (no leap seconds then) as "dubious"
+                warnings.simplefilter("ignore", erfa.ErfaWarning)
+                u1, u2 = erfa.dtf2d("UTC", y, mo, d, h, mi, s)
         except (ValueError, erfa.ErfaError) as exc:
             raise ValueError(f"Epoch: {value!r} is not a valid UTC date ({exc})") from None
         check_jd(u1 + u2, "epoch")
