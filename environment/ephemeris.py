@@ -56,13 +56,11 @@ IAU SOFA Board, *SOFA Tools for Earth Attitude*; ERFA (pyerfa) ``epv00``, ``moon
 
 from __future__ import annotations
 
-import warnings
-
 import erfa
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from environment._checks import check_jd
+from environment._grid import sample_or_interpolate
 from environment.constants import AU, JD_J2000, SECONDS_PER_DAY, TT_MINUS_TAI
 from environment.time import utc_to_tai
 
@@ -112,30 +110,15 @@ def tdb_minus_tt(jd_tt) -> np.ndarray:
 
 def _jd_tdb(jd_utc) -> np.ndarray:
     """TDB Julian dates from UTC ones (leap seconds from ERFA)."""
-    jd = check_jd(jd_utc)
-    with warnings.catch_warnings():
-        # ERFA flags UTC dates past its leap-second table as "dubious"; none are assumed.
-        warnings.simplefilter("ignore", erfa.ErfaWarning)
-        jd_tt = utc_to_tai(jd) + TT_MINUS_TAI / SECONDS_PER_DAY
+    jd_tt = utc_to_tai(check_jd(jd_utc)) + TT_MINUS_TAI / SECONDS_PER_DAY
     return jd_tt + tdb_minus_tt(jd_tt) / SECONDS_PER_DAY
 
 
 def _evaluate(theory, jd_tdb: np.ndarray, step_days: float) -> np.ndarray:
-    """Positions (..., 3) in au from ``theory(days_since_J2000)``, interpolated when many.
-
-    When a regular grid of ``step_days`` over the span of the instants has fewer nodes
-    than there are instants, the theory is evaluated on the grid (two nodes of margin each
-    side) and interpolated with a not-a-knot cubic spline; otherwise it is evaluated directly.
-    """
+    """Positions (..., 3) in au from ``theory(days_since_J2000)``, interpolated when many
+    (see :func:`environment._grid.sample_or_interpolate`)."""
     days = np.atleast_1d(jd_tdb - JD_J2000)
-    lo, hi = float(days.min()), float(days.max())
-    n = int(np.ceil((hi - lo) / step_days)) + 1
-    if n + 4 >= days.size:
-        out = theory(days)
-    else:
-        grid = lo + step_days * np.arange(-2, n + 2)
-        out = CubicSpline(grid, theory(grid), axis=0)(days)
-    return out.reshape(np.shape(jd_tdb) + (3,))
+    return sample_or_interpolate(theory, days, step_days).reshape(np.shape(jd_tdb) + (3,))
 
 
 def _earth_heliocentric(days: np.ndarray) -> np.ndarray:

@@ -25,9 +25,9 @@ from __future__ import annotations
 
 import erfa
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from environment._checks import as_vectors, check_jd
+from environment._grid import sample_or_interpolate
 from environment.constants import (
     EARTH_ROTATION_RATE,
     SECONDS_PER_DAY,
@@ -35,7 +35,7 @@ from environment.constants import (
     WGS84_A,
     WGS84_F,
 )
-from environment.time import _split
+from environment.time import _split, utc_to_tai_2
 
 __all__ = [
     "gcrf_to_itrf",
@@ -59,7 +59,7 @@ def _tt_ut1(jd_utc, dut1):
     """Two-part TT and UT1 Julian dates from UTC ones."""
     jd = check_jd(jd_utc)
     u1, u2 = _split(jd)
-    a1, a2 = erfa.utctai(u1, u2)
+    a1, a2 = utc_to_tai_2(u1, u2)
     tt = (a1, a2 + TT_MINUS_TAI / SECONDS_PER_DAY)
     ut1 = (u1, u2 + np.asarray(dut1, dtype=float) / SECONDS_PER_DAY)
     return jd, tt, ut1
@@ -73,13 +73,9 @@ def _cip_xys(tt1, tt2):
     days = (tt1 - ref) + tt2
     if days.size <= _DIRECT_LIMIT:
         return erfa.xys06a(tt1, tt2)
-    lo, hi = days.min(), days.max()
-    n = max(int(np.ceil((hi - lo) / _GRID_STEP_DAYS)), 1) + 1
-    if n >= days.size:
-        return erfa.xys06a(tt1, tt2)
-    grid = lo + _GRID_STEP_DAYS * np.arange(-1, n + 2)
-    x, y, s = erfa.xys06a(np.full(grid.shape, ref), grid)
-    out = CubicSpline(grid, np.stack([x, y, s], axis=-1), axis=0)(days)
+    out = sample_or_interpolate(
+        lambda d: np.stack(erfa.xys06a(np.full(d.shape, ref), d), axis=-1), days, _GRID_STEP_DAYS
+    )
     return out[..., 0], out[..., 1], out[..., 2]
 
 

@@ -47,6 +47,24 @@ def _split(jd) -> tuple[np.ndarray, np.ndarray]:
     return jd1, jd - jd1
 
 
+def utc_to_tai_2(u1, u2) -> tuple[np.ndarray, np.ndarray]:
+    """Two-part UTC → TAI Julian dates (ERFA ``utctai``).
+
+    ERFA marks dates before 1960 and after its leap-second table as "dubious"; leosim
+    accepts them (UTC before 1960 follows ERFA's drift model; no future leap second is
+    assumed) and silences that warning.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", erfa.ErfaWarning)
+        return erfa.utctai(u1, u2)
+
+
+def _tai_to_utc_2(a1, a2) -> tuple[np.ndarray, np.ndarray]:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", erfa.ErfaWarning)
+        return erfa.taiutc(a1, a2)
+
+
 def utc_to_tai(jd_utc) -> np.ndarray:
     """Convert Julian dates from UTC to TAI (ERFA ``utctai``, with its leap-second table).
 
@@ -61,14 +79,14 @@ def utc_to_tai(jd_utc) -> np.ndarray:
         Julian date(s), TAI.
     """
     jd = check_jd(jd_utc)
-    a, b = erfa.utctai(*_split(jd))
+    a, b = utc_to_tai_2(*_split(jd))
     return a + b
 
 
 def tai_to_utc(jd_tai) -> np.ndarray:
     """Convert Julian dates from TAI to UTC (ERFA ``taiutc``), the inverse of :func:`utc_to_tai`."""
     jd = check_jd(jd_tai, "jd_tai")
-    a, b = erfa.taiutc(*_split(jd))
+    a, b = _tai_to_utc_2(*_split(jd))
     return a + b
 
 
@@ -146,7 +164,7 @@ class Epoch:
         except (ValueError, erfa.ErfaError) as exc:
             raise ValueError(f"Epoch: {value!r} is not a valid UTC date ({exc})") from None
         check_jd(u1 + u2, "epoch")
-        self._tai1, self._tai2 = erfa.utctai(u1, u2)
+        self._tai1, self._tai2 = utc_to_tai_2(u1, u2)
 
     @staticmethod
     def _parse(value) -> tuple[int, int, int, int, int, float]:
@@ -180,7 +198,7 @@ class Epoch:
 
     def jd_utc_2(self, t=0.0) -> tuple[np.ndarray, np.ndarray]:
         """UTC Julian date of ``t`` seconds after the epoch, as (jd1, jd2)."""
-        return erfa.taiutc(*self.jd_tai_2(t))
+        return _tai_to_utc_2(*self.jd_tai_2(t))
 
     def jd_tt_2(self, t=0.0) -> tuple[np.ndarray, np.ndarray]:
         """TT Julian date of ``t`` seconds after the epoch, as (jd1, jd2)."""
