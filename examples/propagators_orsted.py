@@ -30,7 +30,7 @@ import sys
 
 import numpy as np
 
-from environment.orbit import TLE, available_propagators, get_propagator
+from environment.orbit import TLE, available_propagators, propagator_from_tle
 from simulation.cli.propagate import parse_duration
 
 ORSTED = (
@@ -48,13 +48,13 @@ def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def compare(tle: TLE, t: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Position difference (m) and angular difference (rad) to SGP4 of each available propagator."""
-    r_ref, _ = get_propagator("sgp4").from_tle(tle).propagate(t)
+    r_ref, _ = propagator_from_tle("sgp4", tle).propagate(t)
     out = {}
     for name in available_propagators():
         if name == "sgp4":
             continue
         try:
-            r, _ = get_propagator(name).from_tle(tle).propagate(t)
+            r, _ = propagator_from_tle(name, tle).propagate(t)
         except ValueError as exc:  # a theory that cannot follow this orbit says why
             print(f"  {name}: skipped ({exc})")
             continue

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import environment.orbit as orbit
-from environment.orbit import PROPAGATORS, TLE, available_propagators, get_propagator
+from environment.orbit import PROPAGATORS, TLE, available_propagators, get_propagator, propagator_from_tle
 from environment.orbit.kepler import KeplerPropagator
 from environment.orbit.sgp4_propagator import SGP4Propagator
 from environment.time import Epoch
@@ -163,3 +163,12 @@ def test_object_id():
     assert object_id("08021F") == "2008-021F"
     assert object_id("85108AA") == "1985-108AA"
     assert object_id("") == "UNKNOWN"
+
+
+def test_propagator_without_from_tle(tle_file, tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(PROPAGATORS, "plain", "environment.orbit.base:Propagator")
+    with pytest.raises(ValueError, match=r"'plain' \(Propagator\) cannot start from a TLE"):
+        propagator_from_tle("plain", TLE.from_lines(*ORSTED))
+    assert main(["propagate", "--tle", str(tle_file), "--propagator", "plain",
+                 "--out", str(tmp_path / "x.csv")]) == 2
+    assert "cannot start from a TLE" in capsys.readouterr().err

@@ -245,3 +245,10 @@ def test_property_state_round_trip(a, e, i, raan, argp, nu):
     scale = a * (1 + e)
     np.testing.assert_allclose(r2, r, atol=1e-9 * scale)
     np.testing.assert_allclose(v2, v, atol=1e-9 * np.sqrt(MU_EARTH / (a * (1 - e))))
+
+
+@pytest.mark.parametrize("i", [1e-9, 1e-6, np.pi - 1e-9])
+def test_small_inclination_recovered(i):
+    """Inclinations near 0 and π are recovered to 1e-15 rad (arccos(h_z/h) would return 0 or π)."""
+    r, v = keplerian_to_cartesian(7.0e6, 0.01, i, 0.3, 0.4, 0.5)
+    assert cartesian_to_keplerian(r, v).i == pytest.approx(i, abs=1e-15)

@@ -166,3 +166,32 @@ def test_from_tle_state_at_epoch():
     assert np.linalg.norm(vg) == pytest.approx(np.linalg.norm(v_teme), rel=1e-12)
     # TEME of 2002 vs GCRF: precession since J2000 ≈ 0.03°, so the states differ by a few km
     assert 1e3 < np.linalg.norm(rg - r_teme) < 1e4
+
+
+@pytest.mark.parametrize("frame", ["gcrf", "teme", "itrf"])
+def test_empty_and_list_times(frame):
+    prop = KeplerPropagator.from_tle(ORSTED)
+    r, v = prop.propagate(np.array([]), frame=frame)
+    assert r.shape == v.shape == (0, 3)
+    r, v = prop.propagate(np.zeros((2, 0)), frame=frame)
+    assert r.shape == (2, 0, 3)
+    r, _ = prop.propagate([0, 60], frame=frame)
+    assert r.shape == (2, 3)
+
+
+def test_tle_with_perigee_inside_the_earth_decays():
+    """MINOTAUR R/B of Vallado's set (sub-orbital): the two-body orbit strikes the surface in
+    its first revolution and the DecayError names the first time past the strike."""
+    tle = TLE.from_lines(
+        "1 28872U 05037B   05333.02012661  .25992681  00000-0  24476-3 0  1534",
+        "2 28872  96.4736 157.9986 0303955 244.0492 110.6523 16.46015938 10708",
+    )
+    prop = KeplerPropagator.from_tle(tle)
+    assert prop.a * (1 - prop.e) < R_EARTH
+    t_out = prop.surface_window[1]
+    assert 0 < t_out < 2 * np.pi / prop.mean_motion
+    t = np.arange(0.0, 7200.0, 60.0)
+    with pytest.raises(DecayError) as exc:
+        prop.propagate(t)
+    assert exc.value.time == t[t > t_out][0]
+    assert f"no state at t={float(t[t > t_out][0])!r} s" in str(exc.value)

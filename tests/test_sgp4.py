@@ -155,8 +155,10 @@ def test_shapes_order_and_frames():
     rg, vg = frames.teme_to_gcrf(r_teme, v_teme, prop.epoch.jd_utc(t.ravel()))
     np.testing.assert_allclose(r2.reshape(-1, 3), rg, atol=1e-6)
     np.testing.assert_allclose(v2.reshape(-1, 3), vg, atol=1e-9)
-    ri, _ = prop.propagate(t, frame="itrf")
-    np.testing.assert_allclose(np.linalg.norm(ri, axis=-1), np.linalg.norm(r2, axis=-1), rtol=1e-12)
+    ri, vi = prop.propagate(t, frame="itrf")  # TEME -> ITRF directly
+    ri2, vi2 = frames.gcrf_to_itrf_state(rg, vg, prop.epoch.jd_utc(t.ravel()))  # through GCRF
+    np.testing.assert_allclose(ri.reshape(-1, 3), ri2, atol=1e-3)
+    np.testing.assert_allclose(vi.reshape(-1, 3), vi2, atol=1e-6)
 
 
 class _PaperTemeState(Propagator):

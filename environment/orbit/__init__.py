@@ -23,6 +23,7 @@ __all__ = [
     "PROPAGATORS",
     "get_propagator",
     "available_propagators",
+    "propagator_from_tle",
 ]
 
 PROPAGATORS: dict[str, str] = {
@@ -62,6 +63,21 @@ def get_propagator(name: str) -> type[Propagator]:
     except AttributeError:
         raise ValueError(f"propagator {name!r} is not available: {module_name} defines no "
                          f"{class_name}") from None
+
+
+def propagator_from_tle(name: str, tle: TLE, **options) -> Propagator:
+    """A propagator of the registered kind ``name`` started from ``tle`` (``cls.from_tle``).
+
+    Raises
+    ------
+    ValueError
+        If the propagator is unknown or not available, or cannot start from a TLE.
+    """
+    cls = get_propagator(name)
+    from_tle = getattr(cls, "from_tle", None)
+    if from_tle is None:
+        raise ValueError(f"propagator {name!r} ({cls.__name__}) cannot start from a TLE (no from_tle)")
+    return from_tle(tle, **options)
 
 
 def available_propagators() -> list[str]:

@@ -90,6 +90,8 @@ class Propagator(ABC):
         flat = t_arr.reshape(-1)
         if not np.all(np.isfinite(flat)):
             raise ValueError("propagate: times must be finite seconds since the epoch")
+        if flat.size == 0:
+            return np.empty(t_arr.shape + (3,)), np.empty(t_arr.shape + (3,))
         r, v = self._propagate_native(flat)
         bad = ~(np.isfinite(r).all(axis=-1) & np.isfinite(v).all(axis=-1))
         if np.any(bad):
@@ -104,9 +106,9 @@ class Propagator(ABC):
         jd = self.epoch.jd_utc(t)
         eop = self.eop.args()
         if self.native_frame == "teme":
-            r, v = frames.teme_to_gcrf(r, v, jd, *eop)
-        if frame == "gcrf":
-            return r, v
+            if frame == "itrf":  # directly, not through GCRF and back
+                return frames.teme_to_itrf(r, v, jd, *eop)
+            return frames.teme_to_gcrf(r, v, jd, *eop)
         if frame == "teme":
             return frames.gcrf_to_teme(r, v, jd, *eop)
         return frames.gcrf_to_itrf_state(r, v, jd, *eop)

@@ -229,7 +229,7 @@ def cartesian_to_keplerian(r, v, mu: float = MU_EARTH) -> KeplerianElements:
         bad = np.atleast_1d(e)[np.atleast_1d(energy >= 0.0)][0]
         raise ValueError(f"eccentricity e={float(bad)!r} >= 1: state is not on an elliptic orbit")
     a = -mu / (2.0 * energy)
-    i = np.arccos(np.clip(h[..., 2] / hn, -1.0, 1.0))
+    i = np.arctan2(np.hypot(h[..., 0], h[..., 1]), h[..., 2])  # arccos(h_z/h) loses small i
     node = np.stack([-h[..., 1], h[..., 0], np.zeros_like(hn)], axis=-1)
     nn = np.linalg.norm(node, axis=-1)
     equatorial = nn < 1e-11 * hn

@@ -25,7 +25,7 @@ import re
 import erfa
 import numpy as np
 
-from environment.orbit import PROPAGATORS, TLE, get_propagator
+from environment.orbit import PROPAGATORS, TLE, propagator_from_tle
 from environment.time import Epoch
 
 HELP = "propagate a TLE with a chosen propagator and write a GCRF ephemeris (CSV or CCSDS OEM)"
@@ -159,8 +159,7 @@ def run(args: argparse.Namespace) -> int:
     if step <= 0.0:
         raise ValueError(f"--step {args.step!r} must be positive")
     tle = select_tle(TLE.from_file(args.tle), args.sat)
-    cls = get_propagator(args.propagator)
-    prop = cls.from_tle(tle)
+    prop = propagator_from_tle(args.propagator, tle)
     start = Epoch(args.start) if args.start else tle.epoch
     t0 = tle.epoch.seconds_until(start)
     n = int(np.floor(span / step + 1e-9)) + 1
