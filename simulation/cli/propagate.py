@@ -12,7 +12,7 @@ data lines ``epoch x y z vx vy vz`` in km and km/s.
 
 References
 ----------
-CCSDS 502.0-B-3, *Orbit Data Messages*, Blue Book, 2023 (OEM, §5).
+CCSDS 502.0-B-2, *Orbit Data Messages*, Blue Book, issue 2, 2009 (OEM version 2.0, §5).
 """
 
 from __future__ import annotations
