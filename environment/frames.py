@@ -80,16 +80,37 @@ def _cip_xys(tt1, tt2):
 
 
 def _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp):
-    """Return (C, era, W): GCRF→CIRS matrix, Earth rotation angle, TIRS→ITRF matrix."""
+    """Return (C, era, W): GCRF→CIRS matrices, Earth rotation angles, TIRS→ITRF matrices.
+
+    With scalar polar motion, W is one matrix: the TIO locator s' then comes from the first
+    instant (it moves 47 µas per century, < 1e-12 rad in a year).
+    """
     jd, tt, ut1 = _tt_ut1(jd_utc, dut1)
     shape = np.shape(jd)
     x, y, s = _cip_xys(*tt)
     c = erfa.c2ixys(x, y, s)
     era = erfa.era00(np.atleast_1d(ut1[0]), np.atleast_1d(ut1[1]))
-    sp = erfa.sp00(np.atleast_1d(tt[0]), np.atleast_1d(tt[1]))
-    w = erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, sp)
-    w = np.broadcast_to(w, c.shape)
-    return c.reshape(shape + (3, 3)), era.reshape(shape), w.reshape(shape + (3, 3))
+    xp, yp = np.asarray(xp, float), np.asarray(yp, float)
+    if xp.ndim == 0 and yp.ndim == 0:
+        sp = erfa.sp00(np.atleast_1d(tt[0])[0], np.atleast_1d(tt[1])[0])
+        w = erfa.pom00(xp * _ARCSEC, yp * _ARCSEC, sp)
+    else:
+        sp = erfa.sp00(np.atleast_1d(tt[0]), np.atleast_1d(tt[1]))
+        w = np.broadcast_to(erfa.pom00(xp * _ARCSEC, yp * _ARCSEC, sp), c.shape).reshape(shape + (3, 3))
+    return c.reshape(shape + (3, 3)), era.reshape(shape), w
+
+
+def _matrices(jd_utc, dut1, xp, yp, lod):
+    """GCRF→ITRF matrices M and their time derivatives dM/dt (1/s), sharing one evaluation."""
+    c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
+    r3 = _rot3(era)
+    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    # d R3(θ)/dt = ω S R3(θ), S = [[0, 1, 0], [-1, 0, 0], [0, 0, 0]]: rows 0, 1 of R3 swapped
+    d = np.zeros_like(r3)
+    d[..., 0, :2] = r3[..., 1, :2]
+    d[..., 1, :2] = -r3[..., 0, :2]
+    wr = w @ r3
+    return wr @ c, w @ (np.asarray(omega)[..., None, None] * d) @ c
 
 
 def _rot3(angle) -> np.ndarray:
@@ -131,19 +152,27 @@ def gcrf_to_itrf_rate(jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0) -> np.ndarray:
     The slow precession-nutation and polar-motion rates (< 1e-11 rad/s) are neglected.
     ``lod`` is the excess length of day in seconds (IERS), which scales the rotation rate.
     """
-    c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
-    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
-    cr, sr = np.cos(era), np.sin(era)
-    d = np.zeros(np.shape(era) + (3, 3))
-    d[..., 0, 0] = -sr
-    d[..., 0, 1] = cr
-    d[..., 1, 0] = -cr
-    d[..., 1, 1] = -sr
-    return w @ (np.asarray(omega)[..., None, None] * d) @ c
+    return _matrices(jd_utc, dut1, xp, yp, lod)[1]
 
 
 def _apply(m, v):
     return np.einsum("...ij,...j->...i", m, v)
+
+
+def _rotz(angle, v, sign: float = 1.0) -> np.ndarray:
+    """Apply the frame rotation about z by ``sign·angle`` (as :func:`_rot3`) to vectors (..., 3)."""
+    c, s = np.cos(angle), sign * np.sin(angle)
+    out = np.empty(np.broadcast_shapes(np.shape(v), np.shape(angle) + (3,)))
+    out[..., 0] = c * v[..., 0] + s * v[..., 1]
+    out[..., 1] = -s * v[..., 0] + c * v[..., 1]
+    out[..., 2] = v[..., 2]
+    return out
+
+
+def _omega_cross(omega, r) -> np.ndarray:
+    """ω ẑ × r for the Earth's rotation rate ω (rad/s) about the z axis."""
+    w = np.asarray(omega, dtype=float)[..., None]
+    return np.stack([-w[..., 0] * r[..., 1], w[..., 0] * r[..., 0], np.zeros(r.shape[:-1])], axis=-1)
 
 
 def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
@@ -155,9 +184,11 @@ def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0
     """
     r = as_vectors(r_gcrf, "r_gcrf")
     v = as_vectors(v_gcrf, "v_gcrf")
-    m = gcrf_to_itrf(jd_utc, dut1, xp, yp)
-    md = gcrf_to_itrf_rate(jd_utc, dut1, xp, yp, lod)
-    return _apply(m, r), _apply(m, v) + _apply(md, r)
+    c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
+    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    r_t = _rotz(era, _apply(c, r))
+    v_t = _rotz(era, _apply(c, v)) - _omega_cross(omega, r_t)
+    return _apply(w, r_t), _apply(w, v_t)
 
 
 def itrf_to_gcrf(r_itrf, v_itrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
@@ -169,11 +200,13 @@ def itrf_to_gcrf(r_itrf, v_itrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     """
     r = as_vectors(r_itrf, "r_itrf")
     v = as_vectors(v_itrf, "v_itrf")
-    m = gcrf_to_itrf(jd_utc, dut1, xp, yp)
-    md = gcrf_to_itrf_rate(jd_utc, dut1, xp, yp, lod)
-    mt = np.swapaxes(m, -1, -2)
-    rg = _apply(mt, r)
-    return rg, _apply(mt, v - _apply(md, rg))
+    c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
+    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    wt = np.swapaxes(w, -1, -2)
+    ct = np.swapaxes(c, -1, -2)
+    r_t = _apply(wt, r)
+    v_t = _apply(wt, v) + _omega_cross(omega, r_t)
+    return _apply(ct, _rotz(era, r_t, -1.0)), _apply(ct, _rotz(era, v_t, -1.0))
 
 
 def _teme_to_pef(jd_utc, dut1):

@@ -34,6 +34,7 @@ __all__ = [
     "utc_to_tai",
 ]
 
+_JD_1972 = 2441317.5  # 1972-01-01: from here on UTC steps by whole leap seconds only
 _ISO = re.compile(
     r"^\s*(\d{4})-(\d{2})-(\d{2})(?:[T ](\d{2}):(\d{2})(?::(\d{2}(?:\.\d*)?))?)?\s*(Z|[+-]00:?00)?\s*$"
 )
@@ -54,8 +55,18 @@ def utc_to_tai_2(u1, u2) -> tuple[np.ndarray, np.ndarray]:
     accepts them (UTC before 1960 follows ERFA's drift model; no future leap second is
     assumed) and silences that warning.
     """
+    u1, u2 = np.asarray(u1, dtype=float), np.asarray(u2, dtype=float)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", erfa.ErfaWarning)
+        if u1.size > 16:
+            jd = u1 + u2
+            lo, hi = float(jd.min()), float(jd.max())
+            if lo >= _JD_1972:
+                # no leap second inside the span: TAI − UTC is one constant (fast path)
+                first = erfa.dat(*erfa.jd2cal(np.floor(lo - 0.5) + 0.5, 0.0)[:3], 0.0)
+                after = erfa.dat(*erfa.jd2cal(np.floor(hi - 0.5) + 1.5, 0.0)[:3], 0.0)
+                if first == after:
+                    return u1, u2 + first / SECONDS_PER_DAY
         return erfa.utctai(u1, u2)
 
 
