@@ -480,8 +480,8 @@ class Dipole:
     moment_itrf : numpy.ndarray, shape (3,)
         Dipole moment 4π a³ q / μ0, A·m², ITRF (it points to geographic south).
     pole_north : tuple of float
-        Geodetic-free (spherical) latitude and east longitude of the boreal geomagnetic pole,
-        rad: the direction −q.
+        Geocentric latitude and east longitude (rad) of the boreal geomagnetic pole, where
+        the dipole axis, direction −q, leaves the northern hemisphere.
 
     References
     ----------
