@@ -139,6 +139,28 @@ def test_per_cell_weighting():
     assert np.allclose(plus, explicit, rtol=1e-10, atol=1e-12)
 
 
+def test_reflected_power_is_conserved_with_the_real_map():
+    """Energy conservation with the TOMS map (5° cells): the irradiance on inward-facing
+    plates integrated over a sphere of radius 1.5 R around the Earth equals the power the
+    lit cells reflect, Σ ρ_c A_c E_sun max(0, n_c·ŝ) (each Lambertian cell sends ρ times its
+    incident power into its hemisphere). Gauss–Legendre × uniform quadrature with 60 × 120
+    nodes; measured 1.4e-7 relative, asserted 1e-5."""
+    al = Albedo("toms", 5)
+    s = AU * np.array([0.8, 0.5, 0.33]) / np.linalg.norm([0.8, 0.5, 0.33])
+    s_itrf = M @ s / AU
+    n_itrf = np.stack([np.cos(al.lat)[:, None] * np.cos(al.lon), np.cos(al.lat)[:, None] * np.sin(al.lon),
+                       np.sin(al.lat)[:, None] + 0 * al.lon], axis=-1)
+    power = np.sum(al.rho * al.area * SOLAR_FLUX_1AU * np.maximum(0.0, n_itrf @ s_itrf))
+    x, w = np.polynomial.legendre.leggauss(60)
+    phi = np.arange(120) * (2 * np.pi / 120)
+    th, ph = np.meshgrid(np.arccos(x), phi, indexing="ij")
+    u = np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], -1).reshape(-1, 3)
+    d = 1.5 * R
+    weights = (np.repeat(w[:, None], phi.size, axis=1) * (2 * np.pi / phi.size)).ravel() * d * d
+    e = al.irradiance(u * d, s, JD, -u[:, None, :])[:, 0]
+    assert np.sum(e * weights) == pytest.approx(power, rel=1e-5)
+
+
 def test_earth_fixed_map_rotates_with_the_earth():
     """A satellite and Sun fixed in ITRF receive the same irradiance at different instants
     (the map is Earth-fixed; the GCRF inputs differ by the Earth's rotation), 1e-9."""
