@@ -90,9 +90,10 @@ class IGRF:
     synthesis programs. Coefficients are interpolated linearly in the decimal year between
     the 5-year epochs, exactly as ``igrf14syn`` does.
 
-    Tolerances verified in the tests: 0.1 nT against the reference program's test values,
-    0.5 nT against ``ppigrf`` (which interpolates linearly in calendar time rather than in
-    decimal year, ≤ 0.2 nT of difference).
+    Tolerances verified in the tests: 0.1 nT against the reference program's test values;
+    against ``ppigrf`` 1e-6 nT at equal interpolation weights, and 0.5 nT at equal calendar
+    instants (ppigrf interpolates linearly in calendar time rather than in decimal year,
+    which differs by up to 0.34 nT).
 
     References
     ----------

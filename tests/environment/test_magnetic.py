@@ -97,8 +97,9 @@ def _ppigrf_weight_year(when: dt.datetime) -> float:
                                   dt.datetime(2027, 11, 30, 23)])
 def test_against_ppigrf_random_points(igrf, when):
     """1000 random points from 100 km below to 3000 km above the surface: identical to ppigrf
-    within 1e-6 nT at the same interpolation weight, and within 0.5 nT at the same calendar
-    instant (the two time conventions differ by up to ~1.5e-3 yr ⇒ ≤ 0.3 nT here)."""
+    within 1e-6 nT at the same interpolation weight (measured 1e-10 nT), and within 0.5 nT
+    at the same calendar instant (the two time conventions differ by up to ~1.5e-3 yr;
+    measured 0.20, 0.24, 0.34 nT)."""
     rng = np.random.default_rng(when.year)
     n = 1000
     r_km = rng.uniform(6271.0, 9371.0, n)
