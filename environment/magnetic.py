@@ -128,28 +128,45 @@ class IGRF:
                                    rate[:, 1:, 4:8]], axis=2)
         self._cm0 = np.stack([base[:, 0, 0], rate[:, 0, 0]], axis=1)  # m = 0 part of B_r
         self._ct0 = np.stack([base[:, 1, 8], rate[:, 1, 8]], axis=1)  # m = 0 part of B_θ
-        self._rec_a, self._rec_b, self._sect = self._recursion_constants(L)
+        lam, self._beta, self._sect = self._recursion_constants(L)
+        # the table is computed scaled by 1/Λ; the contraction undoes the scaling
+        self._cm *= lam[None, 1:, None, :]
+        self._cm0 *= lam[0]
+        self._ct0 *= lam[1]
 
     # --- set-up ----------------------------------------------------------------------------
     @staticmethod
     def _recursion_constants(L: int):
         """Constants of the Schmidt recursions, indexed [m, k] with degree n = m + k.
 
-        ρ^{n+2} P_n^m = a[m,k] (ρ cos θ) ρ^{n+1} P_{n−1}^m − b[m,k] ρ² ρ^{n} P_{n−2}^m with
-        a = (2n − 1)/√(n² − m²), b = √((n − 1)² − m²)/√(n² − m²); the sectoral seeds
-        P_m^m = √((2m − 1)/(2m)) sin θ P_{m−1}^{m−1} (m ≥ 2), P_1^1 = sin θ (Winch et al. 2005).
+        T[m,k] = ρ^{n+2} P_n^m (or /sin θ) obeys T_k = a (ρ cos θ) T_{k−1} − b ρ² T_{k−2}, with
+        a = (2n − 1)/√(n² − m²), b = √((n − 1)² − m²)/√(n² − m²), seeded by the sectoral
+        terms P_m^m = √((2m − 1)/(2m)) sin θ P_{m−1}^{m−1} (m ≥ 2), P_1^1 = sin θ (Winch et
+        al. 2005). With Λ_k = a_k Λ_{k−1} (Λ_0 = 1) the scaled table T̂ = T/Λ obeys
+        T̂_k = (ρ cos θ) T̂_{k−1} − β ρ² T̂_{k−2}, β = b_k/(a_k a_{k−1}): one product fewer.
+
+        Returns
+        -------
+        lam, beta : numpy.ndarray, shape (L+1, L+1)
+            Λ and β (1 and 0 where m + k > L).
+        sect : numpy.ndarray, shape (L+1,)
+            The sectoral factors √((2m − 1)/(2m)) (1 for m < 2).
         """
         m = np.arange(L + 1)[:, None].astype(float)
         k = np.arange(L + 1)[None, :].astype(float)
         n = m + k
+        valid = (k >= 1) & (n <= L)
         with np.errstate(divide="ignore", invalid="ignore"):
             den = np.sqrt(n**2 - m**2)
-            a = np.where(k >= 1, (2 * n - 1) / den, 0.0)
-            b = np.where(k >= 2, np.sqrt(np.clip((n - 1) ** 2 - m**2, 0, None)) / den, 0.0)
+            a = np.where(valid, (2 * n - 1) / den, 1.0)
+            b = np.where(valid & (k >= 2), np.sqrt(np.clip((n - 1) ** 2 - m**2, 0, None)) / den, 0.0)
+        lam = np.cumprod(a, axis=1)
+        beta = np.zeros_like(a)
+        beta[:, 2:] = b[:, 2:] / (a[:, 2:] * a[:, 1:-1])
         mm = np.arange(L + 1, dtype=float)
         sect = np.ones(L + 1)
         sect[2:] = np.sqrt((2 * mm[2:] - 1) / (2 * mm[2:]))
-        return a, b, sect
+        return lam, beta, sect
 
     @staticmethod
     def _contraction(g: np.ndarray, h: np.ndarray, L: int) -> np.ndarray:
@@ -232,28 +249,26 @@ class IGRF:
         ``t`` is a work array (L+1, L+1, n) whose entries with m + k > L are zero.
         """
         L = self.degree
-        a, b, sect = self._rec_a, self._rec_b, self._sect
+        beta, sect = self._beta, self._sect
         npt = rho.size
         crho = c * rho
         rho2 = rho * rho
         srho = s * rho
-        # Legendre table T[m, k] (n = m + k): ρ^{n+2} P_n^0 for m = 0, ρ^{n+2} P_n^m/sin θ for m ≥ 1
+        # Legendre table T[m, k]/Λ[m, k] (n = m + k): ρ^{n+2} P_n^0 for m = 0,
+        # ρ^{n+2} P_n^m / sin θ for m ≥ 1
         t[0, 0] = rho2
         np.multiply(rho2, rho, out=t[1, 0])
         for m in range(2, L + 1):
             np.multiply(t[m - 1, 0], srho, out=t[m, 0])
             t[m, 0] *= sect[m]
         np.multiply(t[:L, 0], crho, out=t[:L, 1])
-        t[:L, 1] *= a[:L, 1, None]
-        w1 = np.empty((L, npt))
-        w2 = np.empty((L, npt))
-        for k in range(2, L + 1):
+        w = np.empty((L, npt))
+        for k in range(2, L + 1):  # the scaled table T̂ = T/Λ (see _recursion_constants)
             mm = L + 1 - k
-            x = np.multiply(t[:mm, k - 1], crho, out=w1[:mm])
-            x *= a[:mm, k, None]
-            y = np.multiply(t[:mm, k - 2], rho2, out=w2[:mm])
-            y *= b[:mm, k, None]
-            np.subtract(x, y, out=t[:mm, k])
+            y = np.multiply(t[:mm, k - 2], rho2, out=w[:mm])
+            y *= beta[:mm, k, None]
+            np.multiply(t[:mm, k - 1], crho, out=t[:mm, k])
+            t[:mm, k] -= y
         # sums over degree at each order, for the start-of-interval value and the slope
         u = np.empty((L, 16, npt))
         cm = self._cm[j]
