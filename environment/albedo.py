@@ -193,7 +193,11 @@ class Albedo:
         s = as_vectors(r_sun_gcrf, "r_sun_gcrf")
         jd = check_jd(jd_utc)
         single = r.ndim == 1 and s.ndim == 1 and jd.ndim == 0
-        n = np.broadcast_shapes(r.shape[:-1], s.shape[:-1], jd.shape)
+        try:
+            n = np.broadcast_shapes(r.shape[:-1], s.shape[:-1], jd.shape)
+        except ValueError:
+            raise ValueError(f"Albedo: r_sat_gcrf {r.shape}, r_sun_gcrf {s.shape} and jd_utc "
+                             f"{jd.shape} do not describe the same N instants") from None
         if len(n) > 1:
             raise ValueError(f"Albedo: expected (N, 3) positions and (N,) instants, got {n}")
         n = n or (1,)

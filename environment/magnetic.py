@@ -86,9 +86,9 @@ class IGRF:
     Notes
     -----
     Time enters as the decimal year of the UTC date (``environment.time.decimal_year``:
-    year + elapsed fraction of that year, 365 or 366 days), the convention of the IAGA
-    synthesis programs. Coefficients are interpolated linearly in the decimal year between
-    the 5-year epochs, exactly as ``igrf14syn`` does.
+    year + elapsed fraction of that year, 365 or 366 days); the IAGA synthesis program
+    ``igrf14syn`` takes its dates as such decimal years. Coefficients are interpolated
+    linearly in the decimal year between the 5-year epochs, as ``igrf14syn`` does.
 
     Tolerances verified in the tests: 0.1 nT against the reference program's test values;
     against ``ppigrf`` 1e-6 nT at equal interpolation weights, and 0.5 nT at equal calendar

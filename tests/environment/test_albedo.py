@@ -249,3 +249,5 @@ def test_bad_inputs():
         al.flux(u * 7e6, u, JD)
     with pytest.raises(ValueError, match="jd_utc"):
         al.flux(u * 7e6, sun, JD * 86400.0)
+    with pytest.raises(ValueError, match="same N instants"):
+        al.flux(np.tile(u * 7e6, (3, 1)), sun, [JD, JD])
