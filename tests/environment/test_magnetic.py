@@ -170,6 +170,29 @@ def test_degree_truncation_follows_lowes_mauersberger(igrf):
     assert _sphere_rms_sq(igrf, None, r, JD_2025) == pytest.approx(sum(steps), rel=1e-9)
 
 
+def test_field_is_divergence_and_curl_free(igrf):
+    """B = −∇V outside the sources: ∇·B = 0 and ∇×B = 0, by central differences (step 20 m)
+    of field_itrf at random points and next to both poles; each residual below 1e-6 of the
+    largest gradient component (measured 1.8e-10)."""
+    rng = np.random.default_rng(7)
+    u = rng.normal(size=(30, 3))
+    u = np.vstack([u, [[1e-4, 0.0, 1.0], [0.0, -1e-4, -1.0]]])
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    r = u * rng.uniform(6.5e6, 8e6, u.shape[0])[:, None]
+    step = 20.0
+    grad = np.empty((r.shape[0], 3, 3))  # grad[p, i, j] = ∂B_i/∂x_j
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = step
+        grad[:, :, j] = (igrf.field_itrf(r + e, JD_2025) - igrf.field_itrf(r - e, JD_2025)) / (2 * step)
+    scale = np.abs(grad).max(axis=(1, 2))
+    div = np.trace(grad, axis1=1, axis2=2)
+    curl = np.stack([grad[:, 2, 1] - grad[:, 1, 2], grad[:, 0, 2] - grad[:, 2, 0],
+                     grad[:, 1, 0] - grad[:, 0, 1]], axis=-1)
+    assert np.all(np.abs(div) < 1e-6 * scale)
+    assert np.all(np.abs(curl).max(axis=1) < 1e-6 * scale)
+
+
 def test_gauss_coefficients_at_epochs_and_predictive_sv(igrf_x):
     """At the 5-year epochs the interpolated coefficients are the file's; in 2025–2030 the
     slope is IGRF-14's predictive SV (g10: −29350.0 → −29287.0 nT, +12.6 nT/yr), continued
