@@ -80,23 +80,15 @@ def _cip_xys(tt1, tt2):
 
 
 def _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp):
-    """Return (C, era, W): GCRF→CIRS matrices, Earth rotation angles, TIRS→ITRF matrices.
-
-    With scalar polar motion, W is one matrix: the TIO locator s' then comes from the first
-    instant (it moves 47 µas per century, < 1e-12 rad in a year).
-    """
+    """Return (C, era, W): GCRF→CIRS matrices, Earth rotation angles, TIRS→ITRF matrices."""
     jd, tt, ut1 = _tt_ut1(jd_utc, dut1)
     shape = np.shape(jd)
     x, y, s = _cip_xys(*tt)
     c = erfa.c2ixys(x, y, s)
     era = erfa.era00(np.atleast_1d(ut1[0]), np.atleast_1d(ut1[1]))
-    xp, yp = np.asarray(xp, float), np.asarray(yp, float)
-    if xp.ndim == 0 and yp.ndim == 0:
-        sp = erfa.sp00(np.atleast_1d(tt[0])[0], np.atleast_1d(tt[1])[0])
-        w = erfa.pom00(xp * _ARCSEC, yp * _ARCSEC, sp)
-    else:
-        sp = erfa.sp00(np.atleast_1d(tt[0]), np.atleast_1d(tt[1]))
-        w = np.broadcast_to(erfa.pom00(xp * _ARCSEC, yp * _ARCSEC, sp), c.shape).reshape(shape + (3, 3))
+    sp = erfa.sp00(np.atleast_1d(tt[0]), np.atleast_1d(tt[1]))
+    w = erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, sp)
+    w = np.broadcast_to(w, c.shape).reshape(shape + (3, 3))
     return c.reshape(shape + (3, 3)), era.reshape(shape), w
 
 
