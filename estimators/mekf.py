@@ -1,0 +1,428 @@
+"""Multiplicative extended Kalman filter (MEKF) for attitude and gyro bias.
+
+Global state: the attitude quaternion ``q`` (scalar first, body → GCRF), the gyro bias ``β``
+(rad/s, body) and, optionally, a magnetometer bias ``b_m`` (T, body). Error state:
+``δx = [δθ, δβ(, δb_m)]`` with ``q_true = q ⊗ δq(δθ)`` (δθ in body axes). After every
+update the error is moved into the global state and reset to zero (the reset's second-order
+effect on P, ``(I − ½[δθ×])``, is neglected, as usual for small updates).
+
+Gyro model (Farrenkopf 1978): ``ω_meas = ω + β + η_v``, ``β̇ = η_u``, with angle random walk
+``σ_v`` (rad/√s) and rate random walk ``σ_u`` (rad/s^{3/2}). Propagation over ``Δt`` with
+``ω̂ = ω_meas − β̂`` held constant: ``q ← q ⊗ exp(ω̂ Δt)``, the closed-form transition
+matrix Φ of Markley & Crassidis (2014, eq. 6.84) and the discrete process noise
+``Q = [[(σ_v²Δt + σ_u²Δt³/3) I, −σ_u²Δt²/2 I], [−σ_u²Δt²/2 I, σ_u²Δt I]]``.
+
+Updates: magnetometer and Sun-vector (``h = R(q)ᵀ r``), coarse-sun-sensor cosines, fine sun
+sensor angles and star tracker, each with its own rate (call them when a measurement
+arrives). Their models and exact Jacobians are CasADi functions of
+:mod:`symbolic.measurements`, called through preallocated buffers. The covariance update is
+the Joseph form on the error state (prior δx = 0), either compiled with CasADi (default,
+~5 µs) or through ``filterpy.kalman.update`` (the reference back end, ~25 µs). Each
+update is gated by its normalised innovation squared (NIS) against a chi-square quantile.
+
+References
+----------
+Lefferts, E. J., Markley, F. L. & Shuster, M. D., "Kalman filtering for spacecraft attitude
+estimation", J. Guidance 5(5), 1982.
+Markley, F. L. & Crassidis, J. L., *Fundamentals of Spacecraft Attitude Determination and
+Control*, Springer, 2014, §6.2.4 (MEKF), eq. 6.84 (Φ), eq. 6.93 (Q).
+Farrenkopf, R. L., "Analytic steady-state accuracy solutions for two common spacecraft
+attitude estimators", J. Guidance Control 1(4), 1978.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import numpy as np
+from filterpy.kalman import update as kalman_update
+from scipy.stats import chi2
+
+from symbolic.fast import FastFunction
+from symbolic.measurements import fine_sun_sensor_model, sun_sensor_cosine_model, vector_model
+from symbolic.quaternion import error_quaternion, normalize, qconj, qexp, qmul, rotation_vector
+
+__all__ = ["GyroNoise", "UpdateResult", "MEKF"]
+
+
+@dataclass(frozen=True)
+class GyroNoise:
+    """Gyro noise densities: ``arw`` σ_v (rad/√s), ``rrw`` σ_u (rad/s^{3/2})."""
+
+    arw: float
+    rrw: float
+
+    def __post_init__(self):
+        for name in ("arw", "rrw"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0.0):
+                raise ValueError(f"GyroNoise.{name}={v!r} must be finite and >= 0")
+
+
+@dataclass(frozen=True)
+class UpdateResult:
+    """Outcome of one measurement update: accepted or gated out, its NIS and dimension."""
+
+    accepted: bool
+    nis: float
+    dof: int
+    innovation: np.ndarray
+
+
+def _skew(v):
+    return ca.vertcat(
+        ca.horzcat(0.0, -v[2], v[1]), ca.horzcat(v[2], 0.0, -v[0]), ca.horzcat(-v[1], v[0], 0.0)
+    )
+
+
+@cache
+def _propagation_function(n: int) -> ca.Function:
+    """CasADi ``(q, β, ω_meas, dt, P, σ_v, σ_u) -> (q⁺, P⁺)`` of one gyro-driven step."""
+    q = ca.SX.sym("q", 4)
+    beta = ca.SX.sym("beta", 3)
+    wm = ca.SX.sym("omega_meas", 3)
+    dt = ca.SX.sym("dt")
+    P = ca.SX.sym("P", n, n)
+    sv = ca.SX.sym("sigma_v")
+    su = ca.SX.sym("sigma_u")
+    w = wm - beta
+    q_next = normalize(qmul(q, qexp(w * dt)))
+    wn2 = ca.dot(w, w)
+    small = wn2 * dt * dt < 1e-8
+    wn = ca.sqrt(ca.if_else(small, 1.0, wn2))  # safe: the exact branch is unused when small
+    th = wn * dt
+    wx = _skew(w)
+    wx2 = ca.mtimes(wx, wx)
+    eye = ca.SX.eye(3)
+    phi11 = ca.if_else(
+        small,
+        eye - wx * dt + wx2 * (0.5 * dt * dt),
+        eye - wx * (ca.sin(th) / wn) + wx2 * ((1 - ca.cos(th)) / wn**2),
+    )
+    phi12 = ca.if_else(
+        small,
+        -eye * dt + wx * (0.5 * dt * dt) - wx2 * (dt**3 / 6.0),
+        wx * ((1 - ca.cos(th)) / wn**2) - eye * dt - wx2 * ((th - ca.sin(th)) / wn**3),
+    )
+    phi = ca.SX.eye(n)
+    phi[:3, :3] = phi11
+    phi[:3, 3:6] = phi12
+    Q = ca.SX.zeros(n, n)
+    Q[:3, :3] = (sv**2 * dt + su**2 * dt**3 / 3.0) * eye
+    Q[:3, 3:6] = -(su**2 * dt * dt / 2.0) * eye
+    Q[3:6, :3] = -(su**2 * dt * dt / 2.0) * eye
+    Q[3:6, 3:6] = su**2 * dt * eye
+    P_next = ca.mtimes([phi, P, phi.T]) + Q
+    P_next = 0.5 * (P_next + P_next.T)
+    return ca.Function(
+        "mekf_propagate", [q, beta, wm, dt, P, sv, su], [q_next, P_next],
+        ["q", "beta", "omega_meas", "dt", "P", "sigma_v", "sigma_u"], ["q_next", "P_next"],
+    )
+
+
+def _joseph(P, H, y, R):
+    """Kalman update in Joseph form on the error state (prior δx = 0), as CasADi expressions.
+
+    The same algebra as ``filterpy.kalman.update``: ``S = HPHᵀ + R``, ``K = P Hᵀ S⁻¹``,
+    ``δx = K y``, ``P⁺ = (I − KH) P (I − KH)ᵀ + K R Kᵀ``, and ``NIS = yᵀ S⁻¹ y``.
+    """
+    n = P.shape[0]
+    S = ca.mtimes([H, P, H.T]) + R
+    S = 0.5 * (S + S.T)
+    K = ca.solve(S, ca.mtimes(H, P)).T
+    ikh = ca.SX.eye(n) - ca.mtimes(K, H)
+    P_next = ca.mtimes([ikh, P, ikh.T]) + ca.mtimes([K, R, K.T])
+    return ca.mtimes(K, y), 0.5 * (P_next + P_next.T), ca.dot(y, ca.solve(S, y))
+
+
+def _fused_update_function(n: int, kind: str, model: ca.Function | None, threshold: float) -> ca.Function:
+    """CasADi update of one sensor kind, from the global state to the reset global state.
+
+    ``(q, β, b_m, P, z, ref, σ²) -> (q⁺, β⁺, b_m⁺, P⁺, NIS, dof, y, H)``; ``y`` and ``H`` are
+    the innovation and the error-state Jacobian (for the filterpy back end).
+    kind: "mag", "sun" (``h = R(q)ᵀ ref (+ b_m)``), "css" (cosines, masked), "fss" (angles,
+    innovation wrapped to ±π), "star" (``z`` the measured quaternion).
+    """
+    q = ca.SX.sym("q", 4)
+    beta = ca.SX.sym("beta", 3)
+    mb = ca.SX.sym("mag_bias", 3)
+    P = ca.SX.sym("P", n, n)
+    m = 4 if kind == "star" else model.size1_out(0)
+    z = ca.SX.sym("z", m)
+    ref = ca.SX.sym("ref", 3)
+    sig2 = ca.SX.sym("sigma2", 3 if kind == "star" else m)
+    H = ca.SX.zeros(3 if kind == "star" else m, n)
+    if kind == "star":
+        y = rotation_vector(qmul(qconj(q), z))
+        H[:, :3] = ca.SX.eye(3)
+        dof = ca.SX(3)
+    else:
+        h, h_theta = model(q, ref)
+        if kind == "mag" and n == 9:
+            h = h + mb
+            H[:, 6:9] = ca.SX.eye(3)
+        y = z - h
+        H[:, :3] = h_theta
+        dof = ca.SX(m)
+        if kind == "fss":
+            y = ca.atan2(ca.sin(y), ca.cos(y))
+        if kind == "css":
+            use = (z > threshold) * (h > threshold)
+            y = use * y
+            H[:, :3] = ca.diag(use) @ h_theta
+            dof = ca.sum1(use)
+    dx, P_next, nis = _joseph(P, H, y, ca.diag(sig2))
+    q_next = normalize(qmul(q, error_quaternion(dx[:3])))
+    mb_next = mb + dx[6:9] if n == 9 else mb
+    return ca.Function(
+        f"mekf_update_{kind}", [q, beta, mb, P, z, ref, sig2],
+        [ca.densify(e) for e in (q_next, beta + dx[3:6], mb_next, P_next, nis, dof, y, H)],
+        ["q", "beta", "mag_bias", "P", "z", "ref", "sigma2"],
+        ["q_next", "beta_next", "mag_bias_next", "P_next", "nis", "dof", "y", "H"],
+    )
+
+
+@cache
+def _reset_function() -> ca.Function:
+    """CasADi ``(q, δθ) -> normalize(q ⊗ δq(δθ))``: moves the attitude error into q."""
+    q = ca.SX.sym("q", 4)
+    d = ca.SX.sym("dtheta", 3)
+    return ca.Function("mekf_reset", [q, d], [normalize(qmul(q, error_quaternion(d)))])
+
+
+class MEKF:
+    """Multiplicative EKF on ``[δθ, δβ(, δb_m)]`` with gyro-driven propagation.
+
+    Parameters
+    ----------
+    q0 : array_like, shape (4,)
+        Initial attitude, scalar first, body → GCRF.
+    gyro : GyroNoise
+        Gyro noise densities used in the process noise.
+    bias0 : array_like, shape (3,)
+        Initial gyro bias estimate, rad/s.
+    P0 : array_like, shape (n, n), optional
+        Initial error covariance (rad², (rad/s)², T²); default diag of 10° and 0.5°/s
+        (and 1 µT) standard deviations.
+    estimate_mag_bias : bool
+        Add a magnetometer bias to the state (n = 9 instead of 6).
+    mag_bias0 : array_like, shape (3,)
+        Initial magnetometer bias, T.
+    gate_probability : float or None
+        Updates with NIS above the chi-square quantile of this probability are rejected
+        (``None`` disables gating).
+    css_normals : array_like, shape (K, 3), optional
+        Unit normals of the coarse-sun-sensor photodiodes (body), for :meth:`update_css`.
+    fss_sensor_from_body : array_like, shape (3, 3), optional
+        Mounting of a fine sun sensor, for :meth:`update_fine_sun`.
+    css_threshold : float
+        Photodiode outputs (normalised) at or below this are not used (near the terminator
+        the cosine law is not linear, and albedo dominates).
+    backend : {"casadi", "filterpy"}
+        The update's algebra: a compiled CasADi Joseph-form update (fast, default) or
+        ``filterpy.kalman.update`` (the reference; both agree to rounding, see the tests).
+
+    Raises
+    ------
+    ValueError
+        For a zero quaternion, a P0 of the wrong shape or that is not positive definite.
+    """
+
+    def __init__(
+        self,
+        q0,
+        gyro: GyroNoise,
+        bias0=(0.0, 0.0, 0.0),
+        P0=None,
+        estimate_mag_bias: bool = False,
+        mag_bias0=(0.0, 0.0, 0.0),
+        gate_probability: float | None = 0.9999,
+        css_normals=None,
+        fss_sensor_from_body=None,
+        backend: str = "casadi",
+        css_threshold: float = 0.05,
+    ):
+        q = np.asarray(q0, dtype=float)
+        if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-12:
+            raise ValueError(f"q0: expected a non-zero quaternion of shape (4,), got {q0!r}")
+        self.q = q / np.linalg.norm(q)
+        self.bias = np.array(bias0, dtype=float).reshape(3)
+        self.mag_bias = np.array(mag_bias0, dtype=float).reshape(3)
+        self.estimate_mag_bias = bool(estimate_mag_bias)
+        self.n = 9 if self.estimate_mag_bias else 6
+        self.gyro = gyro
+        if P0 is None:
+            sig = [np.radians(10.0)] * 3 + [np.radians(0.5)] * 3 + [1e-6] * 3
+            P0 = np.diag(np.square(sig[: self.n]))
+        self.P = self._checked_covariance(np.array(P0, dtype=float), "P0")
+        self.gate_probability = gate_probability
+        self._gate_cache: dict[int, float] = {}
+        self._vector_model = vector_model()
+        self._css_model = sun_sensor_cosine_model(css_normals) if css_normals is not None else None
+        self._fss_model = (
+            fine_sun_sensor_model(fss_sensor_from_body) if fss_sensor_from_body is not None else None
+        )
+        if backend not in ("casadi", "filterpy"):
+            raise ValueError(f"backend={backend!r}: expected 'casadi' or 'filterpy'")
+        self.backend = backend
+        self.css_threshold = float(css_threshold)
+        self._propagate = FastFunction(_propagation_function(self.n))
+        self._reset = FastFunction(_reset_function())
+        self._fused_updates: dict[str, FastFunction] = {}
+        self._ones = {m: np.ones(m) for m in (2, 3, 4, 6, 8, 12)}
+
+    # --- helpers ------------------------------------------------------------------------
+    def _checked_covariance(self, P: np.ndarray, name: str) -> np.ndarray:
+        if P.shape != (self.n, self.n):
+            raise ValueError(f"{name}: expected shape ({self.n}, {self.n}), got {P.shape}")
+        if not np.all(np.isfinite(P)):
+            raise ValueError(f"{name}: contains a NaN or infinite value")
+        P = 0.5 * (P + P.T)
+        try:
+            np.linalg.cholesky(P)
+        except np.linalg.LinAlgError:
+            eig = np.linalg.eigvalsh(P)
+            raise ValueError(
+                f"{name} is not positive definite (smallest eigenvalue {eig[0]:.3e})"
+            ) from None
+        return P
+
+    def _gate(self, dof: int) -> float:
+        if self.gate_probability is None:
+            return np.inf
+        if dof not in self._gate_cache:
+            self._gate_cache[dof] = float(chi2.ppf(self.gate_probability, dof))
+        return self._gate_cache[dof]
+
+    @property
+    def attitude_sigma(self) -> np.ndarray:
+        """One-sigma attitude error about each body axis, rad."""
+        return np.sqrt(np.diag(self.P)[:3])
+
+    def covariance_ok(self) -> bool:
+        """True if P is finite and positive definite (a Cholesky factorisation succeeds)."""
+        try:
+            np.linalg.cholesky(self.P)
+        except np.linalg.LinAlgError:
+            return False
+        return bool(np.all(np.isfinite(self.P)))
+
+    # --- propagation --------------------------------------------------------------------
+    def propagate(self, omega_meas, dt: float) -> None:
+        """Propagate over ``dt`` seconds with the gyro rate ``omega_meas`` (rad/s, body).
+
+        Raises
+        ------
+        ValueError
+            For a non-positive or non-finite ``dt`` or a non-finite rate.
+        """
+        if not (dt > 0.0 and np.isfinite(dt)):
+            raise ValueError(f"propagate: dt={dt!r} must be a positive number of seconds")
+        wm = np.asarray(omega_meas, dtype=float)
+        if wm.shape != (3,) or not np.isfinite(wm).all():
+            raise ValueError(f"propagate: omega_meas={omega_meas!r} must be 3 finite rates (rad/s)")
+        q, P = self._propagate(self.q, self.bias, wm, dt, self.P, self.gyro.arw, self.gyro.rrw)
+        self.q = q.reshape(4)
+        self.P = P
+
+    # --- updates ------------------------------------------------------------------------
+    def _fused(self, kind: str) -> FastFunction:
+        """The compiled update of one sensor kind (built on first use)."""
+        if kind not in self._fused_updates:
+            model = {"mag": self._vector_model, "sun": self._vector_model, "css": self._css_model,
+                     "fss": self._fss_model, "star": None}[kind]
+            self._fused_updates[kind] = FastFunction(
+                _fused_update_function(self.n, kind, model, self.css_threshold), copy=False
+            )
+        return self._fused_updates[kind]
+
+    def _apply(self, kind: str, z, ref, sigma, m: int) -> UpdateResult:
+        """Predict, gate and apply one update of ``kind``; all model algebra is compiled."""
+        sig2 = np.square(np.asarray(sigma, dtype=float)) * self._ones[m]
+        if sig2.shape != (m,) or not (sig2 > 0.0).all() or not np.isfinite(sig2).all():
+            raise ValueError(f"{kind} update: sigma={sigma!r} must be positive and finite (scalar or {m})")
+        q, beta, mb, P, nis, dof, y, H = self._fused(kind)(
+            self.q, self.bias, self.mag_bias, self.P, z, ref, sig2
+        )
+        nis, dof = float(nis[0]), int(round(float(dof[0])))
+        if dof == 0:
+            return UpdateResult(False, 0.0, 0, y)
+        if not np.isfinite(nis):
+            raise ValueError(f"{kind} update: singular innovation covariance; check sigma={sigma!r}")
+        if nis > self._gate(dof):
+            return UpdateResult(False, nis, dof, y)
+        if self.backend == "filterpy":
+            dx, P = kalman_update(np.zeros(self.n), self.P, y, np.diag(sig2), H)
+            P = 0.5 * (P + P.T)
+            q = self._reset(self.q, dx[:3])
+            beta = self.bias + dx[3:6]
+            mb = self.mag_bias + dx[6:9] if self.estimate_mag_bias else self.mag_bias
+        if not np.isfinite(P).all() or not (P.diagonal() > 0.0).all():
+            raise ValueError(f"MEKF covariance lost positive definiteness after a {kind} update")
+        self.q, self.bias, self.P = q.copy(), beta.copy(), P.copy()
+        if self.estimate_mag_bias:
+            self.mag_bias = mb.copy()
+        return UpdateResult(True, nis, dof, y)
+
+    @staticmethod
+    def _vec3(v, name: str) -> np.ndarray:
+        a = np.asarray(v, dtype=float)
+        if a.shape != (3,) or not np.isfinite(a).all():
+            raise ValueError(f"{name}: expected 3 finite values, got {v!r}")
+        return a
+
+    def update_magnetometer(self, b_meas_b, b_ref_gcrf, sigma) -> UpdateResult:
+        """Magnetometer update: measured field (T, body) vs the model field (T, GCRF, e.g. IGRF).
+
+        ``sigma`` (T) is the noise per axis (scalar or (3,)). With ``estimate_mag_bias`` the
+        prediction is ``R(q)ᵀ b_ref + b_m``.
+        """
+        z = self._vec3(b_meas_b, "b_meas_b")
+        return self._apply("mag", z, self._vec3(b_ref_gcrf, "b_ref_gcrf"), sigma, 3)
+
+    def update_sun_vector(self, s_meas_b, s_ref_gcrf, sigma) -> UpdateResult:
+        """Unit Sun-vector update (body measurement vs GCRF model); ``sigma`` per axis (-)."""
+        z = self._vec3(s_meas_b, "s_meas_b")
+        return self._apply("sun", z, self._vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, 3)
+
+    def update_css(self, cosines, s_ref_gcrf, sigma, albedo=None) -> UpdateResult:
+        """Coarse-sun-sensor update from normalised photodiode outputs (current / I_max).
+
+        Only photodiodes whose measurement and prediction both exceed ``css_threshold`` are
+        used (the cosine law is linear there); the others are exact no-ops (zero rows of H
+        and of the innovation). ``albedo`` (K,) is the predicted albedo part of each output,
+        subtracted first. Returns a rejected result with ``dof = 0`` when no photodiode is
+        usable (e.g. in eclipse).
+        """
+        if self._css_model is None:
+            raise ValueError("update_css: the filter was built without css_normals")
+        z = np.asarray(cosines, dtype=float).reshape(-1)
+        k = self._css_model.size1_out(0)
+        if z.size != k or not np.all(np.isfinite(z)):
+            raise ValueError(f"update_css: expected {k} finite photodiode values, got {cosines!r}")
+        if albedo is not None:
+            z = z - np.asarray(albedo, dtype=float).reshape(k)
+        return self._apply("css", z, self._vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, k)
+
+    def update_fine_sun(self, angles, s_ref_gcrf, sigma) -> UpdateResult:
+        """Fine-sun-sensor update from its two angles (rad); ``sigma`` rad per angle."""
+        if self._fss_model is None:
+            raise ValueError("update_fine_sun: the filter was built without fss_sensor_from_body")
+        z = np.asarray(angles, dtype=float)
+        if z.shape != (2,) or not np.all(np.isfinite(z)):
+            raise ValueError(f"update_fine_sun: expected 2 finite angles (rad), got {angles!r}")
+        return self._apply("fss", z, self._vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, 2)
+
+    def update_star_tracker(self, q_meas, sigma) -> UpdateResult:
+        """Star-tracker update from a measured attitude quaternion (body → GCRF).
+
+        The innovation is the body-frame rotation vector of ``q̂* ⊗ q_meas``, whose exact
+        Jacobian with respect to δθ at δθ = 0 is the identity. ``sigma`` (rad): scalar, or
+        (3,) per body axis (e.g. larger about the boresight).
+        """
+        qm = np.asarray(q_meas, dtype=float)
+        if qm.shape != (4,) or not np.all(np.isfinite(qm)) or np.linalg.norm(qm) < 1e-12:
+            raise ValueError(f"update_star_tracker: expected a quaternion (4,), got {q_meas!r}")
+        return self._apply("star", qm / np.linalg.norm(qm), np.zeros(3), sigma, 3)

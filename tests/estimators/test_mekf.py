@@ -1,0 +1,122 @@
+"""MEKF: convergence, Monte Carlo consistency (NEES), gating and input checks."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from estimators.consistency import attitude_error, average_nees_bounds, nees
+from estimators.mekf import MEKF, GyroNoise
+from tests.estimators._synthetic import truth_and_sensors
+
+SIG_V, SIG_U = 1e-4, 1e-6  # rad/√s, rad/s^1.5
+SIG_MAG, SIG_SUN = 1e-7, 3e-3  # T, unit vector
+CUBE = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
+
+
+def _run(rng, att_err_deg=30.0, bias_err_deg_s=2.0, n_steps=600, sensors=("mag", "sun"), **kw):
+    d = truth_and_sensors(rng, n_steps=n_steps, sigma_v=SIG_V, sigma_u=SIG_U, **kw)
+    sig0 = np.array([np.radians(att_err_deg)] * 3 + [np.radians(bias_err_deg_s)] * 3) / np.sqrt(3)
+    dtheta0 = rng.normal(size=3) * sig0[:3]
+    q0 = (Rotation.from_quat(d["q"][0], scalar_first=True) * Rotation.from_rotvec(-dtheta0)).as_quat(
+        scalar_first=True
+    )
+    bias0 = d["beta"][0] - rng.normal(size=3) * sig0[3:]
+    f = MEKF(q0, GyroNoise(SIG_V, SIG_U), bias0=bias0, P0=np.diag(sig0**2), css_normals=CUBE)
+    errs, Ps = [], []
+    for k in range(n_steps):
+        if "mag" in sensors:
+            f.update_magnetometer(d["b_body"][k] + SIG_MAG * rng.normal(size=3), d["b_ref"][k], SIG_MAG)
+        if "sun" in sensors:
+            f.update_sun_vector(d["s_body"][k] + SIG_SUN * rng.normal(size=3), d["s_ref"][k], SIG_SUN)
+        if "css" in sensors:
+            cos = np.maximum(CUBE @ d["s_body"][k], 0.0) + 0.01 * rng.normal(size=6)
+            f.update_css(cos, d["s_ref"][k], 0.01)
+        if "star" in sensors:
+            qm = (d["rot"][k] * Rotation.from_rotvec(rng.normal(size=3) * 2e-5)).as_quat(scalar_first=True)
+            f.update_star_tracker(qm, 2e-5)
+        errs.append(np.concatenate([attitude_error(f.q, d["q"][k]), d["beta"][k] - f.bias]))
+        Ps.append(f.P.copy())
+        f.propagate(d["gyro"][k], 1.0)
+    return np.array(errs), np.array(Ps), f, d
+
+
+def test_converges_from_30_deg_and_2_deg_per_s_bias_error():
+    errs, Ps, f, _ = _run(np.random.default_rng(11), n_steps=600)
+    final = np.degrees(np.linalg.norm(errs[-50:, :3], axis=1))
+    assert final.max() < 0.5  # noise: 0.2 deg (mag 1e-7 T of 3.7e-5 T), 0.17 deg (Sun); filtered ~0.15
+    assert np.degrees(np.abs(errs[-1, 3:])).max() < 5e-3  # bias to < 0.005 deg/s
+    # once converged (last 5 minutes) the error stays inside its 3-sigma bound
+    sig = np.sqrt(np.einsum("kii->ki", Ps[300:, :3, :3]))
+    assert np.mean(np.abs(errs[300:, :3]) < 3 * sig) > 0.98
+
+
+def test_average_nees_over_monte_carlo_runs_is_consistent():
+    # 25 seeded runs; after convergence the run-averaged NEES must lie inside the 95 %
+    # chi-square interval at >= 90 % of the instants (a consistent filter: ~95 %)
+    rng = np.random.default_rng(2024)
+    runs = 25
+    values = []
+    for _ in range(runs):
+        errs, Ps, _, _ = _run(rng, att_err_deg=5.0, bias_err_deg_s=0.1, n_steps=300)
+        values.append(nees(errs[100:], Ps[100:]))
+    avg = np.mean(values, axis=0)
+    lo, hi = average_nees_bounds(6, runs)
+    inside = np.mean((avg > lo) & (avg < hi))
+    assert inside > 0.9, (inside, lo, hi, avg.mean())
+
+
+def test_star_tracker_gives_arcsecond_accuracy():
+    errs, Ps, _, _ = _run(np.random.default_rng(5), att_err_deg=2.0, bias_err_deg_s=0.1,
+                          n_steps=300, sensors=("star",))
+    final = np.degrees(np.linalg.norm(errs[-100:, :3], axis=1))
+    assert np.sqrt(np.mean(final**2)) < 0.005
+
+
+def test_coarse_sun_sensors_and_magnetometer():
+    errs, _, _, _ = _run(np.random.default_rng(8), att_err_deg=10.0, bias_err_deg_s=0.5,
+                         n_steps=600, sensors=("mag", "css"))
+    final = np.degrees(np.linalg.norm(errs[-100:, :3], axis=1))
+    assert np.sqrt(np.mean(final**2)) < 1.0
+
+
+def test_outlier_is_gated_and_bad_inputs_raise():
+    d = truth_and_sensors(np.random.default_rng(1), n_steps=2)
+    f = MEKF(d["q"][0], GyroNoise(SIG_V, SIG_U), P0=np.diag([1e-6] * 3 + [1e-8] * 3))
+    res = f.update_magnetometer(-d["b_body"][0], d["b_ref"][0], SIG_MAG)  # flipped field
+    assert not res.accepted and res.nis > 100
+    np.testing.assert_array_equal(f.q, d["q"][0] / np.linalg.norm(d["q"][0]))
+    assert f.update_magnetometer(d["b_body"][0], d["b_ref"][0], SIG_MAG).accepted
+    with pytest.raises(ValueError, match="not positive definite"):
+        MEKF([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U), P0=np.diag([1, 1, 1, 1, 1, -1.0]))
+    with pytest.raises(ValueError, match="shape"):
+        MEKF([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U), P0=np.eye(3))
+    with pytest.raises(ValueError, match="dt"):
+        f.propagate([0, 0, 0], 0.0)
+    with pytest.raises(ValueError, match="arw"):
+        GyroNoise(-1.0, 0.0)
+    with pytest.raises(ValueError, match="css_normals"):
+        f.update_css(np.ones(6), [1, 0, 0], 0.01)
+
+
+def test_css_in_eclipse_is_not_an_update():
+    f = MEKF([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U), css_normals=CUBE)
+    res = f.update_css(np.zeros(6), [1.0, 0.0, 0.0], 0.01)
+    assert not res.accepted and res.dof == 0
+
+
+def test_compiled_update_equals_filterpy_reference():
+    # the two back ends of the Joseph-form update give the same filter to rounding
+    rng = np.random.default_rng(3)
+    d = truth_and_sensors(rng, n_steps=50)
+    kw = dict(P0=np.diag([1e-2] * 3 + [1e-5] * 3), css_normals=CUBE, estimate_mag_bias=False)
+    fa = MEKF(d["q"][0], GyroNoise(SIG_V, SIG_U), backend="casadi", **kw)
+    fb = MEKF(d["q"][0], GyroNoise(SIG_V, SIG_U), backend="filterpy", **kw)
+    for k in range(50):
+        zb = d["b_body"][k] + SIG_MAG * rng.normal(size=3)
+        zc = np.maximum(CUBE @ d["s_body"][k], 0.0) + 0.01 * rng.normal(size=6)
+        for f in (fa, fb):
+            f.update_magnetometer(zb, d["b_ref"][k], SIG_MAG)
+            f.update_css(zc, d["s_ref"][k], 0.01)
+            f.propagate(d["gyro"][k], 1.0)
+    np.testing.assert_allclose(fa.q, fb.q, atol=1e-12)
+    np.testing.assert_allclose(fa.P, fb.P, rtol=1e-8, atol=1e-20)
