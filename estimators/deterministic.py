@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from symbolic.quaternion import from_matrix
+
 __all__ = ["triad", "q_method"]
 
 _MIN_SIN = 1e-6  # sine of the smallest angle (≈ 0.2 arcsec) between two usable vectors
@@ -33,36 +35,6 @@ def _unit(x, name: str) -> np.ndarray:
     if np.any(~np.isfinite(n)) or np.any(n == 0.0):
         raise ValueError(f"{name}: contains a zero-length or non-finite vector")
     return a / n
-
-
-def _dcm_to_quaternion(m: np.ndarray) -> np.ndarray:
-    """Scalar-first quaternions (w >= 0) of rotation matrices (..., 3, 3) (Shepperd's method)."""
-    tr = np.trace(m, axis1=-2, axis2=-1)
-    diag = np.stack([tr, m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]], axis=-1)
-    k = np.argmax(diag, axis=-1)
-    q = np.empty(m.shape[:-2] + (4,))
-    w = 1.0 + 2.0 * diag.max(axis=-1) - tr
-    s = np.sqrt(w)  # = 4·|largest component| / 2
-    c = [
-        (m[..., 2, 1] - m[..., 1, 2]),
-        (m[..., 0, 2] - m[..., 2, 0]),
-        (m[..., 1, 0] - m[..., 0, 1]),
-        (m[..., 0, 1] + m[..., 1, 0]),
-        (m[..., 0, 2] + m[..., 2, 0]),
-        (m[..., 1, 2] + m[..., 2, 1]),
-    ]
-    # candidate rows, one for each choice of largest component (w, x, y, z)
-    rows = np.stack(
-        [
-            np.stack([s * s, c[0], c[1], c[2]], axis=-1),
-            np.stack([c[0], s * s, c[3], c[4]], axis=-1),
-            np.stack([c[1], c[3], s * s, c[5]], axis=-1),
-            np.stack([c[2], c[4], c[5], s * s], axis=-1),
-        ],
-        axis=-2,
-    )
-    q = np.take_along_axis(rows, k[..., None, None], axis=-2)[..., 0, :] / (2.0 * s[..., None])
-    return q * np.where(q[..., :1] < 0.0, -1.0, 1.0)
 
 
 def triad(b1, b2, r1, r2, sigma1: float = 1.0, sigma2: float = 1.0):
@@ -104,7 +76,7 @@ def triad(b1, b2, r1, r2, sigma1: float = 1.0, sigma2: float = 1.0):
         return np.stack([u, t2, np.cross(u, t2)], axis=-1)
 
     rot = frame(r1, r2) @ np.swapaxes(frame(b1, b2), -1, -2)  # body → GCRF
-    q = _dcm_to_quaternion(rot)
+    q = np.asarray(from_matrix(rot))
     cross2 = np.einsum("...i,...i->...", np.cross(b1, b2), np.cross(b1, b2))[..., None, None]
     dot = np.einsum("...i,...i->...", b1, b2)[..., None, None]
     outer = lambda u, v: u[..., :, None] * v[..., None, :]  # noqa: E731
