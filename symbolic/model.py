@@ -296,16 +296,39 @@ class SpacecraftModel:
         return ca.Function("F", [x, u, env], [xn], names, ["x_next"])
 
     def step_jacobians(self, dt: float, substeps: int = 1) -> ca.Function:
-        """``(x, u, env) -> (dF_dx, dF_du)``: dense Jacobians of the RK4 step (full state)."""
-        F = self.discrete(dt, "rk4", substeps)
-        xn = F(self._x, self._u, self._env)
-        return ca.Function(
-            "dF",
-            [self._x, self._u, self._env],
-            [ca.densify(ca.jacobian(xn, self._x)), ca.densify(ca.jacobian(xn, self._u))],
-            ["x", "u", "env"],
-            ["dF_dx", "dF_du"],
+        """``(x, u, env) -> (dF_dx, dF_du)``: dense Jacobians of the RK4 step (full state).
+
+        Built by the chain rule through the RK4 stages from :attr:`df_dx` and :attr:`df_du`
+        (an MX graph of a few calls), which is exactly the derivative of :meth:`discrete`
+        but far smaller to generate and compile than the expanded SX Jacobian.
+        """
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt={dt!r} must be a positive number of seconds")
+        key = ("jac", float(dt), int(substeps))
+        if key in self._discrete_cache:
+            return self._discrete_cache[key]
+        x, u, env = (
+            ca.MX.sym(n, k) for n, k in zip(("x", "u", "env"), (self.nx, self.nu, N_ENV), strict=True)
         )
+        h = dt / substeps
+        eye = ca.MX.eye(self.nx)
+        xn, Px, Pu = x, eye, ca.MX.zeros(self.nx, self.nu)  # state and its sensitivities
+        for _ in range(substeps):
+            ks, kx, ku = [], [], []
+            for c in (0.0, 0.5, 0.5, 1.0):
+                xs = xn + c * h * ks[-1] if ks else xn
+                sx = Px + c * h * kx[-1] if kx else Px  # d xs / d x0
+                su = Pu + c * h * ku[-1] if ku else Pu  # d xs / d u
+                fx = self.df_dx(xs, u, env)
+                ks.append(self.f(xs, u, env))
+                kx.append(ca.mtimes(fx, sx))
+                ku.append(ca.mtimes(fx, su) + self.df_du(xs, u, env))
+            xn = xn + (h / 6.0) * (ks[0] + 2 * ks[1] + 2 * ks[2] + ks[3])
+            Px = Px + (h / 6.0) * (kx[0] + 2 * kx[1] + 2 * kx[2] + kx[3])
+            Pu = Pu + (h / 6.0) * (ku[0] + 2 * ku[1] + 2 * ku[2] + ku[3])
+        fn = ca.Function("dF", [x, u, env], [Px, Pu], ["x", "u", "env"], ["dF_dx", "dF_du"])
+        self._discrete_cache[key] = fn
+        return fn
 
     def rollout(self, dt: float, n: int, method: str = "rk4", substeps: int = 1) -> ca.Function:
         """``n`` steps in one call: ``R(x0, U, ENV) -> X`` with ``U`` (nu×n), ``ENV`` (n_env×n)

@@ -77,6 +77,8 @@ def test_jacobians_match_finite_differences(model, point):
     step = lambda z: np.array(F(z, u, env)).ravel()  # noqa: E731
     Fx = _fd_jacobian(step, x, np.maximum(np.abs(x), 1e-3) * 1e-6)
     assert np.abs(np.array(dF(x, u, env)[0]) - Fx).max() <= 1e-6
+    Fu = _fd_jacobian(lambda z: np.array(F(x, z, env)).ravel(), u, np.maximum(np.abs(u), 1e-3) * 1e-6)
+    assert np.abs(np.array(dF(x, u, env)[1]) - Fu).max() <= 1e-6 * np.abs(Fu).max()
 
 
 def test_torques_output_is_each_disturbance(model, point):
@@ -267,3 +269,15 @@ def test_bad_model_arguments_are_named(model):
         model.linearize(np.zeros(10), np.zeros(7), np.zeros(15))
     with pytest.raises(TypeError, match="not a symbolic.spacecraft.Spacecraft"):
         SpacecraftModel("cubesat")
+
+
+def test_step_jacobians_equal_the_automatic_derivative(model, point):
+    """The chain-rule RK4 sensitivities equal CasADi's Jacobian of the expanded step (2 sub-steps)."""
+    x, u, env = point
+    F = model.discrete(0.2, substeps=2)
+    xs, us, es = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu), ca.SX.sym("e", 15)
+    xn = F(xs, us, es)
+    auto = ca.Function("auto", [xs, us, es], [ca.jacobian(xn, xs), ca.jacobian(xn, us)])
+    for a, b in zip(model.step_jacobians(0.2, substeps=2)(x, u, env), auto(x, u, env), strict=True):
+        a, b = np.array(a), np.array(b)
+        assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
