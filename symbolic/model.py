@@ -13,8 +13,13 @@ The continuous model is
     ḣ_w = τ_w,
 
 with ``J`` the inertia without the rotors' axial inertias (the gravity gradient uses the
-total inertia). Every ``casadi.Function`` here has named inputs ``x, u, env`` and is built
-from SX expressions, so Jacobians are exact and code generation is possible.
+total inertia). The wheel speed relative to the body is ``Ω = h_w / I_w − Aᵀ ω``
+(:meth:`SpacecraftModel.wheel_speed`). ``f`` does not normalise ``q``: pass unit
+quaternions (a non-unit ``q`` scales every body-frame environment vector by ``|q|²``).
+
+Every ``casadi.Function`` here has named inputs ``x, u, env`` and is built from SX
+expressions (the RK4 step Jacobians from an MX graph of them), so Jacobians are exact and
+code generation is possible.
 
 References
 ----------

@@ -245,8 +245,9 @@ class Spacecraft:
     def cube(cls, side: float, mass: float, **kwargs) -> Spacecraft:
         """A homogeneous cube (e.g. a 1U CubeSat, side 0.1 m): inertia ``m s²/6 · I`` and
         its six facets. ``kwargs`` go to :class:`Spacecraft` (wheels, dipoles) except
-        ``drag_coefficient``, ``absorbed``, ``specular``, ``diffuse``, which go to
-        :func:`box_facets`."""
+        ``drag_coefficient``, ``absorbed``, ``specular``, ``diffuse`` and ``com_offset``,
+        which go to :func:`box_facets` (``com_offset`` moves only the centres of pressure;
+        the inertia stays that of the homogeneous cube)."""
         fkeys = ("drag_coefficient", "absorbed", "specular", "diffuse", "com_offset")
         fkw = {k: kwargs.pop(k) for k in fkeys if k in kwargs}
         side = _positive(side, "cube side")

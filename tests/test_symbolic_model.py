@@ -102,7 +102,8 @@ def test_torques_output_is_each_disturbance(model, point):
 
 def test_torque_free_motion_conserves_momentum_and_energy():
     """1000 s of torque-free gyrostat motion, RK4 at 0.01 s (one mapaccum call): inertial
-    angular momentum and kinetic energy constant to 1e-9 relative (observed ~1e-13)."""
+    angular momentum and kinetic energy constant to 1e-9 relative (observed 6e-14 and
+    4e-15)."""
     sc = _spacecraft()
     model = SpacecraftModel(sc, disturbances=())
     x0 = model.pack_state([0.8, 0.2, -0.4, np.sqrt(1 - 0.84)], [0.05, -0.1, 0.08], [2e-4, -1e-4, 3e-4, 1e-4])
@@ -118,6 +119,11 @@ def test_torque_free_motion_conserves_momentum_and_energy():
         H = inertial_momentum(xk[:4], J, xk[4:7], A, xk[7:])
         assert np.linalg.norm(H - H0) / np.linalg.norm(H0) < 1e-9
         assert abs(kinetic_energy(J, xk[4:7], iw, xk[7:]) - E0) / E0 < 1e-9
+        # with no motor torque h_w is constant, so the body part ½ ωᵀJω is conserved by
+        # itself; checked separately because the wheel term dominates E0 here
+        assert (
+            abs(kinetic_energy(J, xk[4:7]) - kinetic_energy(J, x0[4:7])) / kinetic_energy(J, x0[4:7]) < 1e-9
+        )
     # the motion is not trivial: the body rate changed direction substantially
     assert np.linalg.norm(X[-1, 4:7] - x0[4:7]) > 0.01
 
