@@ -420,6 +420,36 @@ class SpacecraftModel:
         x[..., 0:4] = q / n
         return x
 
+    def torque_budget(self, x, u, env) -> dict[str, np.ndarray]:
+        """Each torque of :data:`TORQUE_NAMES` for a batch of samples, in one mapped call.
+
+        Parameters
+        ----------
+        x : (N, nx), u : (N, nu), env : (N, n_env)
+            States, inputs and environment samples, one row per instant (a single row
+            broadcasts).
+
+        Returns
+        -------
+        dict
+            Name → (N, 3) array, N·m, body axes.
+        """
+        rows = []
+        for a, n, name in ((x, self.nx, "x"), (u, self.nu, "u"), (env, N_ENV, "env")):
+            a = np.atleast_2d(np.asarray(a, dtype=float))
+            if a.ndim != 2 or a.shape[1] != n:
+                raise ValueError(f"{name}: expected shape (N, {n}), got {np.shape(a)}")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"{name}: contains a NaN or infinite value")
+            rows.append(a)
+        count = max(a.shape[0] for a in rows)
+        for a, name in zip(rows, ("x", "u", "env"), strict=True):
+            if a.shape[0] not in (1, count):
+                raise ValueError(f"{name}: has {a.shape[0]} rows, expected 1 or {count}")
+        args = [np.broadcast_to(a, (count, a.shape[1])).T for a in rows]
+        out = self.torques.map(count)(*args)
+        return {k: np.array(v).T for k, v in zip(TORQUE_NAMES, out, strict=True)}
+
     def wheel_speed(self, x) -> np.ndarray:
         """Wheel speeds relative to the body (rad/s) of state(s) (nx,) or (N, nx)."""
         x = np.asarray(x, dtype=float)

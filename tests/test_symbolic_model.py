@@ -287,3 +287,17 @@ def test_step_jacobians_equal_the_automatic_derivative(model, point):
     for a, b in zip(model.step_jacobians(0.2, substeps=2)(x, u, env), auto(x, u, env), strict=True):
         a, b = np.array(a), np.array(b)
         assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
+
+
+def test_torque_budget_batches_the_torques(model, point):
+    x, u, env = point
+    q2 = np.array([0.6, 0.0, 0.8, 0.0])
+    X = np.vstack([x, np.concatenate([q2, x[4:]])])
+    budget = model.torque_budget(X, u, env)
+    assert set(budget) == set(TORQUE_NAMES) and budget["total"].shape == (2, 3)
+    for k, xk in enumerate(X):
+        single = [np.array(t).ravel() for t in model.torques(xk, u, env)]
+        for name, t in zip(TORQUE_NAMES, single, strict=True):
+            assert np.array_equal(budget[name][k], t)
+    with pytest.raises(ValueError, match="env: expected shape"):
+        model.torque_budget(X, u, env[:10])
