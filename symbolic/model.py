@@ -41,7 +41,8 @@ import numpy as np
 import scipy.linalg
 
 from environment.constants import MU_EARTH
-from symbolic import actuators, disturbances
+from symbolic import actuators
+from symbolic import disturbances as dist
 from symbolic.dynamics import angular_acceleration
 from symbolic.environment_vector import N_ENV, unpack_env
 from symbolic.kinematics import quaternion_derivative
@@ -139,16 +140,20 @@ class SpacecraftModel:
         disturbances: tuple[str, ...] | list[str] = DISTURBANCES,
         smooth: bool = False,
         mu: float = MU_EARTH,
-        smooth_width: float = disturbances.DEFAULT_SMOOTH_WIDTH,
+        smooth_width: float = dist.DEFAULT_SMOOTH_WIDTH,
         saturate_actuators: bool = False,
     ):
         if not isinstance(spacecraft, Spacecraft):
             raise TypeError(f"spacecraft={spacecraft!r} is not a symbolic.spacecraft.Spacecraft")
+        if isinstance(disturbances, str):
+            disturbances = (disturbances,)
         unknown = [d for d in disturbances if d not in DISTURBANCES]
         if unknown:
             raise ValueError(f"unknown disturbance(s) {unknown}; choose from {DISTURBANCES}")
         if not (np.isfinite(mu) and mu > 0):
             raise ValueError(f"mu={mu!r} must be positive")
+        if not (np.isfinite(smooth_width) and smooth_width > 0):
+            raise ValueError(f"smooth_width={smooth_width!r} must be positive")
         self.spacecraft = spacecraft
         self.disturbances = tuple(disturbances)
         self.smooth = bool(smooth)
@@ -189,17 +194,17 @@ class SpacecraftModel:
         zero = ca.SX.zeros(3, 1)
         tq = dict.fromkeys(DISTURBANCES, zero)
         if "gravity_gradient" in self.disturbances:
-            tq["gravity_gradient"] = disturbances.gravity_gradient_torque(q, e["r"], sc.inertia, self.mu)
+            tq["gravity_gradient"] = dist.gravity_gradient_torque(q, e["r"], sc.inertia, self.mu)
         if "drag" in self.disturbances:
-            tq["drag"] = disturbances.aero_drag(
+            tq["drag"] = dist.aero_drag(
                 q, e["v"], e["rho"], sc.facets, self.smooth, self.smooth_width
             )[1]
         if "srp" in self.disturbances:
-            tq["srp"] = disturbances.solar_radiation_pressure(
+            tq["srp"] = dist.solar_radiation_pressure(
                 q, e["s"], e["nu"], e["sun_distance_au"], sc.facets, self.smooth, self.smooth_width
             )[1]
         if "residual_dipole" in self.disturbances:
-            tq["residual_dipole"] = disturbances.magnetic_dipole_torque(q, e["b"], sc.residual_dipole)
+            tq["residual_dipole"] = dist.magnetic_dipole_torque(q, e["b"], sc.residual_dipole)
         m = u[self.u_slices["m"]]
         if self.saturate_actuators:
             m = actuators.saturate_dipole(m, sc)
@@ -249,6 +254,11 @@ class SpacecraftModel:
     ) -> ca.Function:
         """One-step map ``F(x, u, env) -> x_next`` over ``dt`` seconds, ``u`` and ``env``
         held constant over the step.
+
+        Sample ``env`` at the middle of the step: holding the start-of-step sample instead
+        biases slowly rotating geometry by half a step (e.g. the nadir direction lags by
+        ``n dt / 2`` ≈ 0.5 mrad at dt = 1 s in LEO, see ``examples/linearisation_study.py``);
+        the midpoint sample is second-order accurate.
 
         Parameters
         ----------
