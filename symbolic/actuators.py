@@ -15,19 +15,15 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symbolic.quaternion import _CASADI_TYPES
+from symbolic.quaternion import is_casadi
 from symbolic.spacecraft import Spacecraft
-
-
-def _is_ca(*args) -> bool:
-    return any(isinstance(a, _CASADI_TYPES) for a in args)
 
 
 def clip(x, limit):
     """Element-wise saturation ``min(max(x, −limit), limit)`` (``limit ≥ 0``, same shape or
     broadcastable)."""
-    if _is_ca(x, limit):
-        lim = limit if isinstance(limit, _CASADI_TYPES) else ca.DM(np.asarray(limit, float))
+    if is_casadi(x, limit):
+        lim = limit if is_casadi(limit) else ca.DM(np.asarray(limit, float))
         return ca.fmin(ca.fmax(x, -lim), lim)
     lim = np.asarray(limit, float)
     return np.clip(np.asarray(x, float), -lim, lim)
@@ -36,7 +32,7 @@ def clip(x, limit):
 def magnetorquer_torque(m_b, b_b):
     """Torque ``m × b`` (N·m, body) of the commanded dipole ``m_b`` (A·m², body) in the field
     ``b_b`` (T, body)."""
-    if _is_ca(m_b, b_b):
+    if is_casadi(m_b, b_b):
         return ca.cross(m_b, b_b)
     return np.cross(m_b, b_b)
 
@@ -63,7 +59,7 @@ def wheel_speed(omega_b, h_w, spacecraft: Spacecraft):
     """
     A = spacecraft.wheel_axes
     i_w = spacecraft.wheel_inertias
-    if _is_ca(omega_b, h_w):
+    if is_casadi(omega_b, h_w):
         return h_w / ca.DM(i_w) - ca.mtimes(ca.DM(A).T, omega_b)
     return np.asarray(h_w, float) / i_w - np.asarray(omega_b, float) @ A
 
@@ -73,7 +69,7 @@ def wheel_momentum(omega_b, speed, spacecraft: Spacecraft):
     ``speed`` (rad/s); inverse of :func:`wheel_speed`."""
     A = spacecraft.wheel_axes
     i_w = spacecraft.wheel_inertias
-    if _is_ca(omega_b, speed):
+    if is_casadi(omega_b, speed):
         return ca.DM(i_w) * (ca.mtimes(ca.DM(A).T, omega_b) + speed)
     return i_w * (np.asarray(omega_b, float) @ A + np.asarray(speed, float))
 
@@ -86,7 +82,7 @@ def limit_wheel_torque_at_speed(tau_w, speed, spacecraft: Spacecraft):
     separately by :func:`saturate_wheel_torque`).
     """
     lim = np.array([w.max_speed for w in spacecraft.wheels])
-    if _is_ca(tau_w, speed):
+    if is_casadi(tau_w, speed):
         lim = ca.DM(lim)
         blocked = ca.logic_or(ca.logic_and(speed >= lim, tau_w > 0), ca.logic_and(speed <= -lim, tau_w < 0))
         return ca.if_else(blocked, 0.0, tau_w)

@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 
 from environment.constants import MU_EARTH, SOLAR_PRESSURE_1AU
-from symbolic.quaternion import _CASADI_TYPES, rotate_inv
+from symbolic.quaternion import is_casadi, rotate_inv
 from symbolic.spacecraft import Facet
 
 DEFAULT_SMOOTH_WIDTH = 1e-3
@@ -43,7 +43,7 @@ DEFAULT_SMOOTH_WIDTH = 1e-3
 
 
 def _ca(x):
-    return x if isinstance(x, _CASADI_TYPES) else ca.DM(np.asarray(x, dtype=float))
+    return x if is_casadi(x) else ca.DM(np.asarray(x, dtype=float))
 
 
 def positive_part(c, smooth: bool = False, width: float = DEFAULT_SMOOTH_WIDTH):

@@ -24,19 +24,15 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symbolic.quaternion import _CASADI_TYPES, rotate
-
-
-def _is_ca(*args) -> bool:
-    return any(isinstance(a, _CASADI_TYPES) for a in args)
+from symbolic.quaternion import is_casadi, rotate
 
 
 def _mv(m, v):
-    return ca.mtimes(m, v) if _is_ca(m, v) else np.asarray(m, float) @ np.asarray(v, float)
+    return ca.mtimes(m, v) if is_casadi(m, v) else np.asarray(m, float) @ np.asarray(v, float)
 
 
 def _cross(a, b):
-    return ca.cross(a, b) if _is_ca(a, b) else np.cross(a, b)
+    return ca.cross(a, b) if is_casadi(a, b) else np.cross(a, b)
 
 
 def body_momentum(inertia, omega_b, axes=None, h_w=None):
@@ -66,8 +62,8 @@ def angular_acceleration(inertia, omega_b, tau_ext_b, axes=None, h_w=None, tau_w
     rhs = tau_ext_b - _cross(omega_b, body_momentum(inertia, omega_b, axes, h_w))
     if axes is not None and tau_w is not None and np.shape(axes)[1] > 0:
         rhs = rhs - _mv(axes, tau_w)
-    if _is_ca(inertia, rhs):
-        return ca.solve(ca.DM(inertia) if not isinstance(inertia, _CASADI_TYPES) else inertia, rhs)
+    if is_casadi(inertia, rhs):
+        return ca.solve(inertia if is_casadi(inertia) else ca.DM(np.asarray(inertia, float)), rhs)
     return np.linalg.solve(np.asarray(inertia, float), rhs)
 
 
@@ -86,9 +82,9 @@ def kinetic_energy(inertia, omega_b, wheel_inertias=None, h_w=None):
     e = 0.5 * _dot(omega_b, _mv(inertia, omega_b))
     if wheel_inertias is not None and h_w is not None and len(wheel_inertias) > 0:
         i_w = np.asarray(wheel_inertias, float)
-        e = e + 0.5 * _dot(h_w, h_w / i_w if not _is_ca(h_w) else h_w / ca.DM(i_w))
+        e = e + 0.5 * _dot(h_w, h_w / i_w if not is_casadi(h_w) else h_w / ca.DM(i_w))
     return e
 
 
 def _dot(a, b):
-    return ca.dot(a, b) if _is_ca(a, b) else float(np.dot(a, b))
+    return ca.dot(a, b) if is_casadi(a, b) else float(np.dot(a, b))

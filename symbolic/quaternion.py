@@ -198,8 +198,14 @@ _NP = _NumpyBackend()
 _CA = _CasadiBackend()
 
 
+def is_casadi(*args) -> bool:
+    """True if any argument is a CasADi ``SX``, ``MX`` or ``DM`` (the dispatch rule of
+    every dual numpy/CasADi function in :mod:`symbolic`)."""
+    return any(isinstance(a, _CASADI_TYPES) for a in args)
+
+
 def _backend(*args):
-    return _CA if any(isinstance(a, _CASADI_TYPES) for a in args) else _NP
+    return _CA if is_casadi(*args) else _NP
 
 
 def _as_quat(B, q, name):
