@@ -141,3 +141,23 @@ def test_smooth_variant_stays_within_its_error_bound():
     assert float(D.positive_part(0.0, smooth=True, width=eps)) == pytest.approx(eps * np.log(2), rel=1e-14)
     with pytest.raises(ValueError, match="width"):
         D.positive_part(0.0, smooth=True, width=0.0)
+
+
+def test_gravity_gradient_matches_summed_point_mass_forces():
+    """Independent reference: a rigid body of point masses (pairs ±a_k along each axis, so
+    the centre of mass is at the origin) in the exact inverse-square field. The torque
+    Σ ρ_i × F_i about the centre of mass equals the gravity-gradient formula up to terms of
+    relative order (a/R)² ≈ 1e-12; round-off in the summed forces limits agreement to ~1e-8."""
+    masses = np.array([3.0, 3.0, 1.0, 1.0, 2.0, 2.0])
+    arms = np.array(
+        [[4.0, 1, 0], [-4.0, -1, 0], [0, 6.0, 0.5], [0, -6.0, -0.5], [0.3, 0, 2.0], [-0.3, 0, -2.0]]
+    )
+    J = sum(m * (np.dot(p, p) * np.eye(3) - np.outer(p, p)) for m, p in zip(masses, arms, strict=True))
+    q = Rotation.from_rotvec([0.4, -0.7, 0.25])
+    r_gcrf = np.array([4.1e6, -3.3e6, 4.2e6])
+    rho_g = q.apply(arms)  # arms in GCRF
+    pos = r_gcrf + rho_g
+    forces = -MU_EARTH * masses[:, None] * pos / np.linalg.norm(pos, axis=1)[:, None] ** 3
+    tau_ref_b = q.inv().apply(np.cross(rho_g, forces).sum(axis=0))
+    tau = _np(D.gravity_gradient_torque(q.as_quat(scalar_first=True), r_gcrf, J))
+    assert np.linalg.norm(tau - tau_ref_b) <= 1e-8 * np.linalg.norm(tau)
