@@ -4,6 +4,20 @@ generation. The environment enters as an input vector (the *environment sample*,
 :mod:`symbolic.environment_vector`).
 
 Quaternions are scalar first, Hamilton, body → GCRF (see :mod:`symbolic.quaternion`).
+
+Typical use::
+
+    sc = Spacecraft.cube(0.1, 1.33, wheels=[Wheel(a, 2e-6, 1e-3, 650.0) for a in np.eye(3)],
+                         max_dipole=(0.2, 0.2, 0.2))
+    model = SpacecraftModel(sc)                      # all four disturbances, exact max(0, ·)
+    x = model.pack_state(q, omega_b, h_w)            # [q, ω, h_w]
+    u = model.pack_input(m_cmd, tau_w)               # [m (A·m²), τ_w (N·m)]
+    env = pack_env(r, v, b, s, nu, rho, d_au)        # (N, 15) rows, GCRF
+    xdot = model.f(x, u, env[0])                     # casadi.Function (also symbolic)
+    lin = model.linearize(x, u, env[0], dt=0.1)      # A, B, Ad, Bd in [δθ, δω, δh_w]
+    cm = model.compile(dt=0.1, rollout_steps=600)    # C code, cached on disk
+    step = cm.fast("step")                           # ~1.5 µs per RK4 step from Python
+    x_next = step(x, u, env[0])
 """
 
 from symbolic.environment_vector import ENV_SLOTS, N_ENV, pack_env, unpack_env
