@@ -56,7 +56,7 @@ def _non_negative(value, name: str) -> float:
     return v
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Facet:
     """A flat outer surface for drag and solar radiation pressure.
 
@@ -110,7 +110,7 @@ class Facet:
             )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Wheel:
     """A reaction or momentum wheel.
 
@@ -147,7 +147,7 @@ class Wheel:
         return self.inertia * self.max_speed
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Spacecraft:
     """Mass properties and actuators of a spacecraft.
 
