@@ -166,7 +166,7 @@ def test_linearisation_matches_nonlinear_flow(point):
     errors (ε = 1e-5) and inputs. The reference rotates and carries wheel momentum; the
     smooth facet model keeps the flow differentiable. Agreement: 1e-6 of max|A| overall and
     1e-4 of the block's own scale for the environmental stiffness block ∂δω̇/∂δθ
-    (observed 5e-7 and 3e-6)."""
+    (observed 5e-7 and 3e-7)."""
     model = SpacecraftModel(_spacecraft(), smooth=True)
     x0, u0, env = point
     lin = model.linearize(x0, u0, env, dt=0.5)
