@@ -13,8 +13,13 @@ The continuous model is
     ḣ_w = τ_w,
 
 with ``J`` the inertia without the rotors' axial inertias (the gravity gradient uses the
-total inertia). Every ``casadi.Function`` here has named inputs ``x, u, env`` and is built
-from SX expressions, so Jacobians are exact and code generation is possible.
+total inertia). The wheel speed relative to the body is ``Ω = h_w / I_w − Aᵀ ω``
+(:meth:`SpacecraftModel.wheel_speed`). ``f`` does not normalise ``q``: pass unit
+quaternions (a non-unit ``q`` scales every body-frame environment vector by ``|q|²``).
+
+Every ``casadi.Function`` here has named inputs ``x, u, env`` and is built from SX
+expressions (the RK4 step Jacobians from an MX graph of them), so Jacobians are exact and
+code generation is possible.
 
 References
 ----------
@@ -36,7 +41,8 @@ import numpy as np
 import scipy.linalg
 
 from environment.constants import MU_EARTH
-from symbolic import actuators, disturbances
+from symbolic import actuators
+from symbolic import disturbances as dist
 from symbolic.dynamics import angular_acceleration
 from symbolic.environment_vector import N_ENV, unpack_env
 from symbolic.kinematics import quaternion_derivative
@@ -134,16 +140,20 @@ class SpacecraftModel:
         disturbances: tuple[str, ...] | list[str] = DISTURBANCES,
         smooth: bool = False,
         mu: float = MU_EARTH,
-        smooth_width: float = disturbances.DEFAULT_SMOOTH_WIDTH,
+        smooth_width: float = dist.DEFAULT_SMOOTH_WIDTH,
         saturate_actuators: bool = False,
     ):
         if not isinstance(spacecraft, Spacecraft):
             raise TypeError(f"spacecraft={spacecraft!r} is not a symbolic.spacecraft.Spacecraft")
+        if isinstance(disturbances, str):
+            disturbances = (disturbances,)
         unknown = [d for d in disturbances if d not in DISTURBANCES]
         if unknown:
             raise ValueError(f"unknown disturbance(s) {unknown}; choose from {DISTURBANCES}")
         if not (np.isfinite(mu) and mu > 0):
             raise ValueError(f"mu={mu!r} must be positive")
+        if not (np.isfinite(smooth_width) and smooth_width > 0):
+            raise ValueError(f"smooth_width={smooth_width!r} must be positive")
         self.spacecraft = spacecraft
         self.disturbances = tuple(disturbances)
         self.smooth = bool(smooth)
@@ -184,17 +194,17 @@ class SpacecraftModel:
         zero = ca.SX.zeros(3, 1)
         tq = dict.fromkeys(DISTURBANCES, zero)
         if "gravity_gradient" in self.disturbances:
-            tq["gravity_gradient"] = disturbances.gravity_gradient_torque(q, e["r"], sc.inertia, self.mu)
+            tq["gravity_gradient"] = dist.gravity_gradient_torque(q, e["r"], sc.inertia, self.mu)
         if "drag" in self.disturbances:
-            tq["drag"] = disturbances.aero_drag(
+            tq["drag"] = dist.aero_drag(
                 q, e["v"], e["rho"], sc.facets, self.smooth, self.smooth_width
             )[1]
         if "srp" in self.disturbances:
-            tq["srp"] = disturbances.solar_radiation_pressure(
+            tq["srp"] = dist.solar_radiation_pressure(
                 q, e["s"], e["nu"], e["sun_distance_au"], sc.facets, self.smooth, self.smooth_width
             )[1]
         if "residual_dipole" in self.disturbances:
-            tq["residual_dipole"] = disturbances.magnetic_dipole_torque(q, e["b"], sc.residual_dipole)
+            tq["residual_dipole"] = dist.magnetic_dipole_torque(q, e["b"], sc.residual_dipole)
         m = u[self.u_slices["m"]]
         if self.saturate_actuators:
             m = actuators.saturate_dipole(m, sc)
@@ -244,6 +254,11 @@ class SpacecraftModel:
     ) -> ca.Function:
         """One-step map ``F(x, u, env) -> x_next`` over ``dt`` seconds, ``u`` and ``env``
         held constant over the step.
+
+        Sample ``env`` at the middle of the step: holding the start-of-step sample instead
+        biases slowly rotating geometry by half a step (e.g. the nadir direction lags by
+        ``n dt / 2`` ≈ 0.5 mrad at dt = 1 s in LEO, see ``examples/linearisation_study.py``);
+        the midpoint sample is second-order accurate.
 
         Parameters
         ----------
@@ -296,16 +311,39 @@ class SpacecraftModel:
         return ca.Function("F", [x, u, env], [xn], names, ["x_next"])
 
     def step_jacobians(self, dt: float, substeps: int = 1) -> ca.Function:
-        """``(x, u, env) -> (dF_dx, dF_du)``: dense Jacobians of the RK4 step (full state)."""
-        F = self.discrete(dt, "rk4", substeps)
-        xn = F(self._x, self._u, self._env)
-        return ca.Function(
-            "dF",
-            [self._x, self._u, self._env],
-            [ca.densify(ca.jacobian(xn, self._x)), ca.densify(ca.jacobian(xn, self._u))],
-            ["x", "u", "env"],
-            ["dF_dx", "dF_du"],
+        """``(x, u, env) -> (dF_dx, dF_du)``: dense Jacobians of the RK4 step (full state).
+
+        Built by the chain rule through the RK4 stages from :attr:`df_dx` and :attr:`df_du`
+        (an MX graph of a few calls), which is exactly the derivative of :meth:`discrete`
+        but far smaller to generate and compile than the expanded SX Jacobian.
+        """
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt={dt!r} must be a positive number of seconds")
+        key = ("jac", float(dt), int(substeps))
+        if key in self._discrete_cache:
+            return self._discrete_cache[key]
+        x, u, env = (
+            ca.MX.sym(n, k) for n, k in zip(("x", "u", "env"), (self.nx, self.nu, N_ENV), strict=True)
         )
+        h = dt / substeps
+        eye = ca.MX.eye(self.nx)
+        xn, Px, Pu = x, eye, ca.MX.zeros(self.nx, self.nu)  # state and its sensitivities
+        for _ in range(substeps):
+            ks, kx, ku = [], [], []
+            for c in (0.0, 0.5, 0.5, 1.0):
+                xs = xn + c * h * ks[-1] if ks else xn
+                sx = Px + c * h * kx[-1] if kx else Px  # d xs / d x0
+                su = Pu + c * h * ku[-1] if ku else Pu  # d xs / d u
+                fx = self.df_dx(xs, u, env)
+                ks.append(self.f(xs, u, env))
+                kx.append(ca.mtimes(fx, sx))
+                ku.append(ca.mtimes(fx, su) + self.df_du(xs, u, env))
+            xn = xn + (h / 6.0) * (ks[0] + 2 * ks[1] + 2 * ks[2] + ks[3])
+            Px = Px + (h / 6.0) * (kx[0] + 2 * kx[1] + 2 * kx[2] + kx[3])
+            Pu = Pu + (h / 6.0) * (ku[0] + 2 * ku[1] + 2 * ku[2] + ku[3])
+        fn = ca.Function("dF", [x, u, env], [Px, Pu], ["x", "u", "env"], ["dF_dx", "dF_du"])
+        self._discrete_cache[key] = fn
+        return fn
 
     def rollout(self, dt: float, n: int, method: str = "rk4", substeps: int = 1) -> ca.Function:
         """``n`` steps in one call: ``R(x0, U, ENV) -> X`` with ``U`` (nu×n), ``ENV`` (n_env×n)
@@ -392,6 +430,36 @@ class SpacecraftModel:
         x[..., 0:4] = q / n
         return x
 
+    def torque_budget(self, x, u, env) -> dict[str, np.ndarray]:
+        """Each torque of :data:`TORQUE_NAMES` for a batch of samples, in one mapped call.
+
+        Parameters
+        ----------
+        x : (N, nx), u : (N, nu), env : (N, n_env)
+            States, inputs and environment samples, one row per instant (a single row
+            broadcasts).
+
+        Returns
+        -------
+        dict
+            Name → (N, 3) array, N·m, body axes.
+        """
+        rows = []
+        for a, n, name in ((x, self.nx, "x"), (u, self.nu, "u"), (env, N_ENV, "env")):
+            a = np.atleast_2d(np.asarray(a, dtype=float))
+            if a.ndim != 2 or a.shape[1] != n:
+                raise ValueError(f"{name}: expected shape (N, {n}), got {np.shape(a)}")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"{name}: contains a NaN or infinite value")
+            rows.append(a)
+        count = max(a.shape[0] for a in rows)
+        for a, name in zip(rows, ("x", "u", "env"), strict=True):
+            if a.shape[0] not in (1, count):
+                raise ValueError(f"{name}: has {a.shape[0]} rows, expected 1 or {count}")
+        args = [np.broadcast_to(a, (count, a.shape[1])).T for a in rows]
+        out = self.torques.map(count)(*args)
+        return {k: np.array(v).T for k, v in zip(TORQUE_NAMES, out, strict=True)}
+
     def wheel_speed(self, x) -> np.ndarray:
         """Wheel speeds relative to the body (rad/s) of state(s) (nx,) or (N, nx)."""
         x = np.asarray(x, dtype=float)
@@ -444,18 +512,33 @@ def controllability(A, B, horizon: float | None = None) -> GramianReport:
     else:
         if not (np.isfinite(horizon) and horizon > 0):
             raise ValueError(f"horizon={horizon!r} must be a positive number of seconds")
-        M = np.zeros((2 * n, 2 * n))
-        M[:n, :n] = -A
-        M[:n, n:] = B @ B.T
-        M[n:, n:] = A.T
-        E = scipy.linalg.expm(M * horizon)
-        W = E[n:, n:].T @ E[:n, n:]
+        W = _finite_gramian(A, B @ B.T, float(horizon))
     W = 0.5 * (W + W.T)
     ev = np.linalg.eigvalsh(W)
     cond = float(ev[-1] / ev[0]) if ev[0] > 0 else float("inf")
     return GramianReport(
         rank=rank, n=n, gramian=W, min_eigenvalue=float(ev[0]), condition_number=cond, horizon=horizon
     )
+
+
+def _finite_gramian(A, Q, T):
+    """``∫₀^T e^{Aτ} Q e^{Aᵀτ} dτ``: Van Loan's block exponential over a short interval
+    ``t₀ = T / 2^k`` with ``|A| t₀ ≤ 1`` (no overflow or cancellation), then ``k`` doublings
+    ``W(2t) = W(t) + e^{At} W(t) e^{Aᵀt}``."""
+    n = A.shape[0]
+    k = max(0, int(np.ceil(np.log2(max(np.linalg.norm(A, 1) * T, 1e-300)))))
+    t0 = T / 2**k
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -A
+    M[:n, n:] = Q
+    M[n:, n:] = A.T
+    E = scipy.linalg.expm(M * t0)
+    Phi = E[n:, n:].T  # e^{A t0}
+    W = Phi @ E[:n, n:]
+    for _ in range(k):
+        W = W + Phi @ W @ Phi.T
+        Phi = Phi @ Phi
+    return W
 
 
 def observability(A, C, horizon: float | None = None) -> GramianReport:
