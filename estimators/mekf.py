@@ -310,6 +310,7 @@ class MEKF:
         return bool(np.all(np.isfinite(self.P)))
 
     # --- propagation --------------------------------------------------------------------
+    # P is kept symmetric, so P.ravel() is also its column-major layout (FastFunction input).
     def propagate(self, omega_meas, dt: float) -> None:
         """Propagate over ``dt`` seconds with the gyro rate ``omega_meas`` (rad/s, body).
 
@@ -323,7 +324,7 @@ class MEKF:
         wm = np.asarray(omega_meas, dtype=float)
         if wm.shape != (3,) or not np.isfinite(wm).all():
             raise ValueError(f"propagate: omega_meas={omega_meas!r} must be 3 finite rates (rad/s)")
-        q, P = self._propagate(self.q, self.bias, wm, dt, self.P, self.gyro.arw, self.gyro.rrw)
+        q, P = self._propagate(self.q, self.bias, wm, dt, self.P.ravel(), self.gyro.arw, self.gyro.rrw)
         self.q = q.reshape(4)
         self.P = P
 
@@ -344,7 +345,7 @@ class MEKF:
         if sig2.shape != (m,) or not (sig2 > 0.0).all() or not np.isfinite(sig2).all():
             raise ValueError(f"{kind} update: sigma={sigma!r} must be positive and finite (scalar or {m})")
         q, beta, mb, P, nis, dof, y, H = self._fused(kind)(
-            self.q, self.bias, self.mag_bias, self.P, z, ref, sig2
+            self.q, self.bias, self.mag_bias, self.P.ravel(), z, ref, sig2
         )
         nis, dof = float(nis[0]), int(round(float(dof[0])))
         if dof == 0:

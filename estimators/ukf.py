@@ -197,6 +197,7 @@ class UKF:
         """One-sigma attitude error about each body axis, rad (δp ≈ δθ for a = 1, f = 4)."""
         return np.sqrt(np.diag(self.P)[:3])
 
+    # P is kept symmetric, so P.ravel() is also its column-major layout (FastFunction input).
     def propagate(self, omega_meas, dt: float) -> None:
         """Propagate the sigma points over ``dt`` (s) with the gyro rate ``omega_meas`` (rad/s).
 
@@ -207,7 +208,7 @@ class UKF:
         wm = np.asarray(omega_meas, dtype=float)
         if wm.shape != (3,) or not np.isfinite(wm).all():
             raise ValueError(f"propagate: omega_meas={omega_meas!r} must be 3 finite rates (rad/s)")
-        q, beta, P = self._propagate(self.q, self.bias, self.P, wm, dt, self.gyro.arw, self.gyro.rrw)
+        q, beta, P = self._propagate(self.q, self.bias, self.P.ravel(), wm, dt, self.gyro.arw, self.gyro.rrw)
         if not np.isfinite(P).all():
             raise ValueError("UKF covariance is not positive definite (Cholesky failed)")
         self.q, self.bias, self.P = q.copy(), beta.copy(), P.copy()
@@ -218,7 +219,7 @@ class UKF:
         if sig2.shape != (m,) or not (sig2 > 0.0).all():
             raise ValueError(f"{kind} update: sigma={sigma!r} must be positive (scalar or {m} values)")
         use = np.ones(m) if use is None else use.astype(float)
-        q, beta, P, nis, innov = self._updates[kind](self.q, self.bias, self.P, z, ref, sig2, use)
+        q, beta, P, nis, innov = self._updates[kind](self.q, self.bias, self.P.ravel(), z, ref, sig2, use)
         nis, dof = float(nis[0]), int(use.sum())
         if not np.isfinite(nis) or not np.isfinite(P).all():
             raise ValueError(f"{kind} update: covariance not positive definite or singular innovation")
