@@ -39,6 +39,14 @@ WGS72_MU = 3.986008e14
 """WGS-72 geocentric gravitational constant, m^3/s^2."""
 WGS72_RE = 6378135.0
 """WGS-72 equatorial radius, m."""
+# The SGP model's own constants, as printed in Spacetrack Report #3 (Hoots & Roehrich 1980,
+# §5 and §12): lengths in earth radii (er) of 6378.135 km, times in minutes.
+STR3_KE = 0.0743669161
+"""sqrt(GM) of Spacetrack Report #3 (WGS-72), er^(3/2)/min."""
+STR3_K2 = 5.413080e-4
+"""k2 = J2 aE^2 / 2 of Spacetrack Report #3 (WGS-72 J2 = 1.082616e-3, aE = 1 er), er^2."""
+STR3_J3 = -0.253881e-5
+"""Third zonal harmonic J3 of Spacetrack Report #3 (WGS-72), -."""
 
 # --- Earth rotation -----------------------------------------------------------------------
 EARTH_ROTATION_RATE = 7.292115146706979e-5
