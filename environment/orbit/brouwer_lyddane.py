@@ -561,8 +561,11 @@ class BrouwerLyddanePropagator(Propagator):
                       re: float = const.EGM96_R, j2: float = const.J2, j3: float = const.J3,
                       j4: float = const.J4, j5: float = const.J5,
                       eop: EarthOrientation | None = None, sma: str = "energy") -> BrouwerLyddanePropagator:
-        """Propagator from *osculating* Keplerian elements at ``epoch`` (m, rad; GCRF)."""
-        el._check_ellipse(a, e)
+        """Propagator from *osculating* Keplerian elements at ``epoch`` (m, rad; GCRF).
+
+        Raises ValueError for e outside [0, 1) (naming e), DecayError for a perigee inside
+        the Earth, ValueError for a critical mean inclination.
+        """
         r, v = el.keplerian_to_cartesian(a, e, i, raan, argp, el.mean_to_true(mean_anomaly, e), mu)
         return cls.from_state(r, v, epoch, mu, re, j2, j3, j4, j5, eop, sma)
 
@@ -598,7 +601,7 @@ class BrouwerLyddanePropagator(Propagator):
 
     def _propagate_native(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """GCRF position (m) and velocity (m/s) at 1-D times ``t`` (s since the epoch)."""
-        a, e, i, raan, argp, m = self.mean_elements(t)
+        _, _, _, raan, argp, m = self.mean_elements(t)
         osc = _osculating(self.mean.a, self.mean.e, self.mean.i, raan, argp, m, self._lp, self.field)
         a_o, e_o, i_o, raan_o, argp_o, m_o = osc
         if np.any(a_o * (1.0 - e_o) <= self.field.re):
