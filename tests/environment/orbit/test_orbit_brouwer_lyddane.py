@@ -184,6 +184,16 @@ def test_circular_and_equatorial_orbits_are_regular():
     assert np.abs(states[(0.0, 0.0)] - states[(1e-9, 1e-9)]).max() < 0.05
 
 
+def test_circular_equatorial_orbit_vs_numerical():
+    """e = 0, i = 0 exactly (singular in Brouwer's own variables): ≤ 200 m over a day
+    (measured 123 m)."""
+    r0, v0 = keplerian_to_cartesian(7.0e6, 0.0, 0.0, 0.3, 0.7, 1.3, FIELD.mu)
+    t = np.linspace(0.0, DAY, 721)
+    r_ref, _ = _integrate(r0, v0, t)
+    r, _ = BrouwerLyddanePropagator.from_state(r0, v0, EPOCH).propagate(t)
+    assert np.linalg.norm(r - r_ref, axis=1).max() < POS_TOL_M
+
+
 def test_frames_and_shapes(orsted):
     tle = orsted[0]
     prop = BrouwerLyddanePropagator.from_tle(tle)
