@@ -134,6 +134,21 @@ def test_recovered_mean_elements_are_constant(orsted, case):
     assert np.max(np.abs(raan_res)) < 2e-5
 
 
+def test_long_period_terms_over_ten_days():
+    """Long-period terms: on an orbit whose perigee turns fast (a = 7000 km, e = 0.05,
+    i = 30°: g moves 100° in 10 days) the mean e recovered along a 10-day numerical
+    trajectory stays within 7.5e-6 (measured 5.9e-6; the osculating e swings 2.0e-3).
+    A sign error in the J4 cos 2g or J5 sin g term, or dropping the J2² cos 2g term, gives
+    2.2e-5, 3.6e-5 and 8.7e-6."""
+    r0, v0 = keplerian_to_cartesian(7.0e6, 0.05, np.radians(30.0), 0.3, 0.7, 1.3, FIELD.mu)
+    t = np.linspace(0.0, 10 * DAY, 401)
+    r, v = _integrate(r0, v0, t)
+    mean = osculating_to_mean(r, v)
+    assert np.ptp(np.unwrap(mean.argp)) > np.radians(90.0)
+    assert np.ptp(mean.e) < 7.5e-6
+    assert np.ptp(mean.a) < 0.5
+
+
 def test_mean_osculating_round_trip():
     mean = MeanElements(7.1e6, 0.01, 1.2, 0.3, 2.0, 4.0)
     osc = mean_to_osculating(mean)
