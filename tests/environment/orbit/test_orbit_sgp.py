@@ -78,7 +78,7 @@ def test_vectorised_equals_scalar(sgp):
         np.testing.assert_allclose(vk, v[k], rtol=0, atol=1e-9)
 
 
-def test_energy_consistent_with_mean_motion(sgp):
+def test_without_drag_no_secular_decay(sgp):
     """Without drag the osculating a stays within J2 short-period size (~10 km) of the mean a."""
     tle = TLE.from_lines(LINE1, LINE2)
     nodrag = SGPPropagator(tle.epoch, tle.mean_motion, tle.eccentricity, tle.inclination, tle.raan,
