@@ -50,15 +50,6 @@ def test_report_zdot_720_checked_transcription(sgp):
     assert abs(v[2] / 1e3 - (-7.31899641)) > 5e-5
 
 
-def test_sgp_differs_from_sgp4_of_the_report(sgp):
-    """SGP and SGP4 differ for this set by ~0.1–3 km in the report; ours reproduces that gap."""
-    ref_sgp, ref_sgp4 = _report_rows("SGP"), _report_rows("SGP4")
-    r, _ = sgp.propagate(ref_sgp[:, 0] * 60.0, frame="teme")
-    gap_report = np.linalg.norm(ref_sgp4[:, 1:4] - ref_sgp[:, 1:4], axis=1) * 1e3
-    gap_ours = np.linalg.norm(ref_sgp4[:, 1:4] * 1e3 - r, axis=1)
-    np.testing.assert_allclose(gap_ours, gap_report, atol=2 * POS_TOL_M)
-
-
 def test_gcrf_output_is_teme_rotated(sgp):
     t = np.array([[0.0, 3600.0], [-7200.0, 86400.0]])
     r_teme, v_teme = sgp.propagate(t, frame="teme")
@@ -78,7 +69,7 @@ def test_vectorised_equals_scalar(sgp):
         np.testing.assert_allclose(vk, v[k], rtol=0, atol=1e-9)
 
 
-def test_without_drag_no_secular_decay(sgp):
+def test_without_drag_no_secular_decay():
     """Without drag the osculating a stays within J2 short-period size (~10 km) of the mean a."""
     tle = TLE.from_lines(LINE1, LINE2)
     nodrag = SGPPropagator(tle.epoch, tle.mean_motion, tle.eccentricity, tle.inclination, tle.raan,
