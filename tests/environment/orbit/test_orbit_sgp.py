@@ -7,6 +7,7 @@ import pathlib
 import numpy as np
 import pytest
 
+from environment.constants import WGS72_MU
 from environment.frames import teme_to_gcrf
 from environment.orbit.base import DecayError
 from environment.orbit.sgp import SGPPropagator
@@ -75,7 +76,7 @@ def test_without_drag_no_secular_decay():
     nodrag = SGPPropagator(tle.epoch, tle.mean_motion, tle.eccentricity, tle.inclination, tle.raan,
                            tle.arg_perigee, tle.mean_anomaly)
     r, v = nodrag.propagate(np.linspace(0.0, 86400.0, 500), frame="teme")
-    mu = 3.986008e14
+    mu = WGS72_MU
     a = 1.0 / (2.0 / np.linalg.norm(r, axis=1) - np.sum(v * v, axis=1) / mu)
     a_kozai = (mu / tle.mean_motion**2) ** (1.0 / 3.0)
     assert np.all(np.abs(a - a_kozai) < 15e3)
