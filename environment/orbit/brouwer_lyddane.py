@@ -545,7 +545,10 @@ class BrouwerLyddanePropagator(Propagator):
         """Propagator whose osculating state at ``epoch`` is (r, v) (GCRF, m and m/s).
 
         ``sma`` chooses the mean semi-major axis: "energy" (default) or "fixed-point"; see
-        :func:`osculating_to_mean`. With "fixed-point", ``propagate(0)`` returns (r, v).
+        :func:`osculating_to_mean`. With "fixed-point", ``propagate(0)`` returns (r, v)
+        exactly; with "energy" it returns it to within the theory's neglected O(J2²)
+        short-period terms (1 m for the Ørsted state, up to ~70 m radially on a 700 km
+        orbit), and the mean motion is right.
         """
         field = ZonalField(mu, re, j2, j3, j4, j5)
         r = as_vectors(r, "r")
