@@ -38,8 +38,8 @@ from functools import cache
 import casadi as ca
 import numpy as np
 from filterpy.kalman import update as kalman_update
-from scipy.stats import chi2
 
+from estimators.gating import InnovationGate
 from symbolic.fast import FastFunction
 from symbolic.measurements import fine_sun_sensor_model, sun_sensor_cosine_model, vector_model
 from symbolic.quaternion import error_quaternion, normalize, qconj, qexp, qmul, rotation_vector
@@ -213,6 +213,9 @@ class MEKF:
     gate_probability : float or None
         Updates with NIS above the chi-square quantile of this probability are rejected
         (``None`` disables gating).
+    max_rejections : int
+        After this many consecutive rejections of one sensor its next update is accepted
+        (recovery of an overconfident filter, :class:`estimators.gating.InnovationGate`).
     css_normals : array_like, shape (K, 3), optional
         Unit normals of the coarse-sun-sensor photodiodes (body), for :meth:`update_css`.
     fss_sensor_from_body : array_like, shape (3, 3), optional
@@ -239,6 +242,7 @@ class MEKF:
         estimate_mag_bias: bool = False,
         mag_bias0=(0.0, 0.0, 0.0),
         gate_probability: float | None = 0.9999,
+        max_rejections: int = 5,
         css_normals=None,
         fss_sensor_from_body=None,
         backend: str = "casadi",
@@ -257,8 +261,7 @@ class MEKF:
             sig = [np.radians(10.0)] * 3 + [np.radians(0.5)] * 3 + [1e-6] * 3
             P0 = np.diag(np.square(sig[: self.n]))
         self.P = self._checked_covariance(np.array(P0, dtype=float), "P0")
-        self.gate_probability = gate_probability
-        self._gate_cache: dict[int, float] = {}
+        self.gate = InnovationGate(gate_probability, max_rejections)
         self._vector_model = vector_model()
         self._css_model = sun_sensor_cosine_model(css_normals) if css_normals is not None else None
         self._fss_model = (
@@ -288,13 +291,6 @@ class MEKF:
                 f"{name} is not positive definite (smallest eigenvalue {eig[0]:.3e})"
             ) from None
         return P
-
-    def _gate(self, dof: int) -> float:
-        if self.gate_probability is None:
-            return np.inf
-        if dof not in self._gate_cache:
-            self._gate_cache[dof] = float(chi2.ppf(self.gate_probability, dof))
-        return self._gate_cache[dof]
 
     @property
     def attitude_sigma(self) -> np.ndarray:
@@ -352,7 +348,7 @@ class MEKF:
             return UpdateResult(False, 0.0, 0, y)
         if not np.isfinite(nis):
             raise ValueError(f"{kind} update: singular innovation covariance; check sigma={sigma!r}")
-        if nis > self._gate(dof):
+        if not self.gate.accept(kind, nis, dof):
             return UpdateResult(False, nis, dof, y)
         if self.backend == "filterpy":
             dx, P = kalman_update(np.zeros(self.n), self.P, y, np.diag(sig2), H)

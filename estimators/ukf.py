@@ -21,8 +21,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints
-from scipy.stats import chi2
 
+from estimators.gating import InnovationGate
 from estimators.mekf import GyroNoise, UpdateResult
 from symbolic.fast import FastFunction
 from symbolic.measurements import sun_sensor_cosine_model, vector_model
@@ -149,14 +149,15 @@ class UKF:
         f = 4), so the same numbers as for the MEKF apply. Default: 10° and 0.5°/s.
     alpha, beta, kappa : float
         Scaled-sigma-point parameters (filterpy's ``MerweScaledSigmaPoints``).
-    gate_probability : float or None
-        Chi-square gate of the NIS.
+    gate_probability, max_rejections : float or None, int
+        Chi-square gate of the NIS and its recovery rule (:class:`estimators.gating.InnovationGate`).
     css_normals : array_like, shape (K, 3), optional
         Coarse-sun-sensor photodiode normals (body) for :meth:`update_css`.
     """
 
     def __init__(self, q0, gyro: GyroNoise, bias0=(0.0, 0.0, 0.0), P0=None, alpha: float = 1.0,
                  beta: float = 2.0, kappa: float = 0.0, gate_probability: float | None = 0.9999,
+                 max_rejections: int = 5,
                  css_normals=None, css_threshold: float = 0.05):
         q = np.asarray(q0, dtype=float)
         if q.shape != (4,) or not np.isfinite(q).all() or np.linalg.norm(q) < 1e-12:
@@ -179,11 +180,7 @@ class UKF:
         self.points = MerweScaledSigmaPoints(_N, alpha=alpha, beta=beta, kappa=kappa)
         spread = float(np.sqrt(_N + self.points.alpha**2 * (_N + kappa) - _N))
         wts = (self.points.Wm, self.points.Wc, spread)
-        self._gates = {
-            m: (np.inf if gate_probability is None else float(chi2.ppf(gate_probability, m)))
-            for m in range(1, 13)
-        }
-        self.gate_probability = gate_probability
+        self.gate = InnovationGate(gate_probability, max_rejections)
         self.css_threshold = float(css_threshold)
         self._propagate = FastFunction(_propagation_function(*wts), copy=False)
         self._updates = {"vector": FastFunction(_update_function(vector_model(), *wts), copy=False)}
@@ -213,7 +210,8 @@ class UKF:
             raise ValueError("UKF covariance is not positive definite (Cholesky failed)")
         self.q, self.bias, self.P = q.copy(), beta.copy(), P.copy()
 
-    def _update(self, kind: str, z: np.ndarray, ref: np.ndarray, sigma, use=None) -> UpdateResult:
+    def _update(self, sensor: str, kind: str, z: np.ndarray, ref: np.ndarray, sigma, use=None
+                ) -> UpdateResult:
         m = z.size
         sig2 = np.square(np.asarray(sigma, dtype=float)) * np.ones(m)
         if sig2.shape != (m,) or not (sig2 > 0.0).all():
@@ -223,7 +221,7 @@ class UKF:
         nis, dof = float(nis[0]), int(use.sum())
         if not np.isfinite(nis) or not np.isfinite(P).all():
             raise ValueError(f"{kind} update: covariance not positive definite or singular innovation")
-        if nis > self._gates[dof]:
+        if not self.gate.accept(sensor, nis, dof):
             return UpdateResult(False, nis, dof, innov.copy())
         self.q, self.bias, self.P = q.copy(), beta.copy(), P.copy()
         return UpdateResult(True, nis, dof, innov.copy())
@@ -237,13 +235,13 @@ class UKF:
 
     def update_magnetometer(self, b_meas_b, b_ref_gcrf, sigma) -> UpdateResult:
         """Magnetometer update (T, body measurement vs GCRF model field); ``sigma`` T per axis."""
-        return self._update("vector", self._vec3(b_meas_b, "b_meas_b"), self._vec3(b_ref_gcrf, "b_ref_gcrf"),
-                            sigma)
+        z, ref = self._vec3(b_meas_b, "b_meas_b"), self._vec3(b_ref_gcrf, "b_ref_gcrf")
+        return self._update("mag", "vector", z, ref, sigma)
 
     def update_sun_vector(self, s_meas_b, s_ref_gcrf, sigma) -> UpdateResult:
         """Unit Sun-vector update; ``sigma`` per axis (-)."""
-        return self._update("vector", self._vec3(s_meas_b, "s_meas_b"), self._vec3(s_ref_gcrf, "s_ref_gcrf"),
-                            sigma)
+        z, ref = self._vec3(s_meas_b, "s_meas_b"), self._vec3(s_ref_gcrf, "s_ref_gcrf")
+        return self._update("sun", "vector", z, ref, sigma)
 
     def update_css(self, cosines, s_ref_gcrf, sigma, albedo=None) -> UpdateResult:
         """Coarse-sun-sensor update (normalised outputs); photodiodes at or below
@@ -256,4 +254,4 @@ class UKF:
         use = z > self.css_threshold
         if not use.any():
             return UpdateResult(False, 0.0, 0, np.zeros(0))
-        return self._update("css", z, self._vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, use=use)
+        return self._update("css", "css", z, self._vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, use=use)

@@ -120,3 +120,15 @@ def test_compiled_update_equals_filterpy_reference():
             f.propagate(d["gyro"][k], 1.0)
     np.testing.assert_allclose(fa.q, fb.q, atol=1e-12)
     np.testing.assert_allclose(fa.P, fb.P, rtol=1e-8, atol=1e-20)
+
+
+def test_gate_recovers_after_repeated_rejections():
+    # an overconfident filter (P far too small for its 20 deg error) first rejects the
+    # measurements, then accepts the 6th in a row of one sensor and recovers
+    d = truth_and_sensors(np.random.default_rng(4), n_steps=40)
+    q_wrong = (Rotation.from_quat(d["q"][0], scalar_first=True) * Rotation.from_rotvec([0.35, 0, 0])).as_quat(
+        scalar_first=True)
+    f = MEKF(q_wrong, GyroNoise(SIG_V, SIG_U), P0=np.diag([1e-8] * 3 + [1e-12] * 3), max_rejections=5)
+    accepted = [f.update_magnetometer(d["b_body"][0], d["b_ref"][0], SIG_MAG).accepted for _ in range(6)]
+    assert accepted == [False] * 5 + [True]
+    assert f.gate.rejected["mag"] == 5 and f.gate.forced["mag"] == 1
