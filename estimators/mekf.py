@@ -335,7 +335,7 @@ class MEKF:
             )
         return self._fused_updates[kind]
 
-    def _apply(self, kind: str, z, ref, sigma, m: int) -> UpdateResult:
+    def _apply(self, kind: str, z, ref, sigma, m: int, gate: bool = True) -> UpdateResult:
         """Predict, gate and apply one update of ``kind``; all model algebra is compiled."""
         sig2 = np.square(np.asarray(sigma, dtype=float)) * self._ones[m]
         if sig2.shape != (m,) or not (sig2 > 0.0).all() or not np.isfinite(sig2).all():
@@ -348,7 +348,7 @@ class MEKF:
             return UpdateResult(False, 0.0, 0, y)
         if not np.isfinite(nis):
             raise ValueError(f"{kind} update: singular innovation covariance; check sigma={sigma!r}")
-        if not self.gate.accept(kind, nis, dof):
+        if gate and not self.gate.accept(kind, nis, dof):
             return UpdateResult(False, nis, dof, y)
         if self.backend == "filterpy":
             dx, P = kalman_update(np.zeros(self.n), self.P, y, np.diag(sig2), H)
@@ -412,14 +412,16 @@ class MEKF:
             raise ValueError(f"update_fine_sun: expected 2 finite angles (rad), got {angles!r}")
         return self._apply("fss", z, self._vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, 2)
 
-    def update_star_tracker(self, q_meas, sigma) -> UpdateResult:
+    def update_star_tracker(self, q_meas, sigma, gate: bool = True) -> UpdateResult:
         """Star-tracker update from a measured attitude quaternion (body → GCRF).
 
         The innovation is the body-frame rotation vector of ``q̂* ⊗ q_meas``, whose exact
         Jacobian with respect to δθ at δθ = 0 is the identity. ``sigma`` (rad): scalar, or
-        (3,) per body axis (e.g. larger about the boresight).
+        (3,) per body axis (e.g. larger about the boresight). ``gate=False`` skips the
+        innovation gate, e.g. for the first attitude after a tracker outage, which is far
+        more accurate than the filter's drifted prior.
         """
         qm = np.asarray(q_meas, dtype=float)
         if qm.shape != (4,) or not np.all(np.isfinite(qm)) or np.linalg.norm(qm) < 1e-12:
             raise ValueError(f"update_star_tracker: expected a quaternion (4,), got {q_meas!r}")
-        return self._apply("star", qm / np.linalg.norm(qm), np.zeros(3), sigma, 3)
+        return self._apply("star", qm / np.linalg.norm(qm), np.zeros(3), sigma, 3, gate)
