@@ -148,3 +148,35 @@ def test_logged_gyro_bias_is_the_truth_behind_the_reading():
     resid = res.gyro - res.omega @ m.T - res.gyro_bias
     assert np.abs(resid).max() < 6 * sigma + g.resolution
     np.testing.assert_allclose(res.gyro_bias[0], g.bias, atol=1e-6)
+
+
+def test_sun_sensors_see_albedo_of_the_exact_attitude():
+    """Ideal photodiodes with albedo, sources refreshed every step: the FSW reading equals the
+    cosine law plus environment.albedo.Albedo.irradiance on the true GCRF normals / Φ (1e-9)."""
+    from environment.constants import SOLAR_FLUX_1AU
+    from environment.sample import albedo_irradiance
+    from symbolic.quaternion import rotate, rotate_inv
+
+    s = short(40.0)
+    env_cfg = dataclasses.replace(s.environment, albedo=True)
+    sensors = SensorSuiteConfig(sun_sensors=CoarseSunSensorConfig(rate=1.0, albedo=True),
+                                magnetometer=MagnetometerConfig(rate=1.0))
+    s = s.replace(environment=env_cfg, albedo_step=1.0, env_step=s.dt,
+                  spacecraft=dataclasses.replace(s.spacecraft, sensors=sensors))
+    # start 25 min into the TLE day so part of the run sees a bright Earth
+    s = s.replace(epoch=s.epoch.shifted(1500.0))
+    fsw = Recorder()
+    res = run(s, progress=False, flight_software=fsw)
+    css = np.array([m.sun_sensors.value for m in fsw.seen])
+    normals = np.asarray(s.spacecraft.sensors.sun_sensors.normals)
+    n_gcrf = np.asarray(rotate(res.q[:, None, :], normals[None, :, :]))
+    from environment.ephemeris import sun_position
+
+    jd = s.epoch.jd_utc(res.t)
+    r = res.env[:, 0:3]
+    alb = albedo_irradiance(r, sun_position(jd), jd, n_gcrf, env_cfg)
+    s_b = np.asarray(rotate_inv(res.q, res.env[:, 9:12]))
+    c = s_b @ normals.T
+    direct = np.where(c >= math.cos(math.radians(80.0)), c, 0.0) * res.env[:, 12:13] / res.env[:, 14:15] ** 2
+    assert alb.max() > 20.0  # the test sees real albedo
+    np.testing.assert_allclose(css, direct + alb / SOLAR_FLUX_1AU, rtol=1e-9, atol=1e-12)
