@@ -158,6 +158,16 @@ def _generators(seed: int) -> dict[str, np.random.Generator]:
     return gens
 
 
+def _check_grid(scn: Scenario) -> None:
+    """The time steps must nest: dt | env_step | fsw_period | log_period (whole multiples)."""
+    for big, small, what in ((scn.env_step, scn.dt, "env_step / dt"),
+                             (scn.fsw_period, scn.env_step, "fsw_period / env_step"),
+                             (scn.log_period, scn.fsw_period, "log_period / fsw_period")):
+        ratio = big / small
+        if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * ratio):
+            raise ValueError(f"scenario time steps: {what} = {ratio:g} must be a whole number")
+
+
 def _check_commands(cmd, nw: int, t: float) -> None:
     """Reject commands of the wrong shape or with NaN, naming the field and the time."""
     d, w = getattr(cmd, "dipole", None), getattr(cmd, "wheel_torque", None)
@@ -228,6 +238,7 @@ def run(scenario: Scenario, progress: bool = True, flight_software=None, compile
 
     wall0 = time.perf_counter()
     scn = scenario
+    _check_grid(scn)
     sc_cfg = scn.spacecraft
     spacecraft = sc_cfg.to_spacecraft()
     model = SpacecraftModel(spacecraft, disturbances=scn.disturbances)

@@ -180,3 +180,8 @@ def test_sun_sensors_see_albedo_of_the_exact_attitude():
     direct = np.where(c >= math.cos(math.radians(80.0)), c, 0.0) * res.env[:, 12:13] / res.env[:, 14:15] ** 2
     assert alb.max() > 20.0  # the test sees real albedo
     np.testing.assert_allclose(css, direct + alb / SOLAR_FLUX_1AU, rtol=1e-9, atol=1e-12)
+
+
+def test_inconsistent_time_steps_rejected():
+    with pytest.raises(ValueError, match="fsw_period / env_step"):
+        run(short(5.0, env_step=0.3), progress=False)
