@@ -295,7 +295,7 @@ class AlbedoSources:
         return np.maximum(normals_gcrf @ self.direction[k].T, 0.0) @ self.irradiance[k]
 
 
-def albedo_sources(t, r, r_sun, jd_utc, config: EnvironmentConfig) -> AlbedoSources:
+def albedo_sources(t, r, r_sun, jd_utc, config: EnvironmentConfig, gcrf_to_itrf=None) -> AlbedoSources:
     """Per-cell albedo sources at N instants, in one batch, for attitude-dependent surfaces.
 
     The attitude-independent part of the cell-sum model (which cells are lit and seen, their
@@ -306,6 +306,8 @@ def albedo_sources(t, r, r_sun, jd_utc, config: EnvironmentConfig) -> AlbedoSour
     Parameters
     ----------
     t : (N,) s; r, r_sun : (N, 3) m GCRF; jd_utc : (N,) UTC; config : EnvironmentConfig
+    gcrf_to_itrf : (N, 3, 3), optional
+        :func:`environment.frames.gcrf_to_itrf` at ``jd_utc`` if the caller has it already.
     """
     from environment import frames
 
@@ -313,13 +315,19 @@ def albedo_sources(t, r, r_sun, jd_utc, config: EnvironmentConfig) -> AlbedoSour
     r = np.atleast_2d(as_vectors(r, "r"))
     e = np.asarray(model.cell_irradiance(r, np.atleast_2d(r_sun), np.atleast_1d(jd_utc)))
     e = e.reshape(r.shape[0], -1)
+    n = r.shape[0]
     lit = e > 0.0
-    m = max(1, int(lit.sum(axis=1).max()))
-    order = np.argsort(~lit, axis=1, kind="stable")[:, :m]  # lit cells first
-    irr = np.take_along_axis(e, order, axis=1)
+    counts = lit.sum(axis=1)
+    m = max(1, int(counts.max()))
+    rows, cols = np.nonzero(lit)  # row by row, so each row's lit cells are packed in order
+    slot = np.arange(rows.size) - np.repeat(np.cumsum(counts) - counts, counts)
+    irr = np.zeros((n, m))
+    irr[rows, slot] = e[rows, cols]
+    order = np.zeros((n, m), dtype=int)
+    order[rows, slot] = cols
     la, lo = np.meshgrid(model.lat, model.lon, indexing="ij")
     cells = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], axis=-1).reshape(-1, 3)
-    rot = frames.gcrf_to_itrf(np.atleast_1d(jd_utc))  # ITRF = rot @ GCRF
+    rot = frames.gcrf_to_itrf(np.atleast_1d(jd_utc)) if gcrf_to_itrf is None else gcrf_to_itrf
     pos = model.radius * np.einsum("nji,nmj->nmi", rot, cells[order])  # GCRF cell centres
     d = pos - r[:, None, :]
     d /= np.linalg.norm(d, axis=2, keepdims=True)

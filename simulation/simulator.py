@@ -32,6 +32,7 @@ import warnings
 import casadi as ca
 import numpy as np
 
+from environment import frames
 from environment.sample import albedo_sources, environment_sample
 from simulation.actuators import Magnetorquers, Wheels
 from simulation.flight_software import FSWContext, Measurements, Reference
@@ -199,7 +200,10 @@ class _Chunk:
         self.env = env
         self.E = np.ascontiguousarray(env.as_vector())
         k = np.arange(0, n * nsub + 1, nsub)
-        self.b_ref = onboard_igrf.field_gcrf(env.r[k], env.jd_utc[k])
+        jd_k = env.jd_utc[k]
+        rot = frames.gcrf_to_itrf(jd_k)  # shared by the on-board field and the albedo
+        b_itrf = onboard_igrf.field_itrf(np.einsum("nij,nj->ni", rot, env.r[k]), jd_k)
+        self.b_ref = np.einsum("nji,nj->ni", rot, b_itrf)
         self.albedo = None
         if with_albedo:
             t0, t1 = i0 * period, (i0 + n) * period
@@ -208,7 +212,10 @@ class _Chunk:
             if ta.size == 0 or ta[0] > t0 + 1e-9:  # the chunk start needs a source set too
                 ta = np.concatenate([[t0], ta])
             idx = np.round((ta - t_grid[0]) / dt).astype(int)
-            self.albedo = albedo_sources(ta, env.r[idx], env.r_sun[idx], env.jd_utc[idx], scn.environment)
+            fsw_idx = np.round((ta - t_grid[0]) / period).astype(int)
+            on_fsw = np.all(np.abs(ta - t_grid[0] - fsw_idx * period) < 1e-9)
+            self.albedo = albedo_sources(ta, env.r[idx], env.r_sun[idx], env.jd_utc[idx], scn.environment,
+                                         gcrf_to_itrf=rot[fsw_idx] if on_fsw else None)
             self.albedo_t = ta
 
 
