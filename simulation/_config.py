@@ -258,6 +258,29 @@ class Table:
             raise self.error(name, "expected an array of tables ([[...]])")
         return [Table(x, f"{self.key(name)}[{i}]", self.source) for i, x in enumerate(raw)]
 
+    def si_options(self) -> dict:
+        """Every key of this table as keyword arguments: a key ending in a unit suffix of
+        :data:`UNITS` loses the suffix and its number(s) are converted to SI; other values
+        (strings, booleans, tables) pass unchanged. Two keys giving the same name are an error."""
+        suffixes = sorted({(s, f) for d in UNITS.values() for s, f in d.items() if s},
+                          key=lambda x: -len(x[0]))
+        out = {}
+        for k, raw in self.data.items():
+            self._used.add(k)
+            name, value = k, raw
+            for suf, fac in suffixes:
+                if k.endswith(suf) and len(k) > len(suf):
+                    if isinstance(raw, (int, float)) and not isinstance(raw, bool):
+                        name, value = k[: -len(suf)], float(raw) * fac
+                    elif isinstance(raw, list) and raw and all(
+                            isinstance(x, (int, float)) and not isinstance(x, bool) for x in raw):
+                        name, value = k[: -len(suf)], [float(x) * fac for x in raw]
+                    break
+            if name in out:
+                raise self._err_key(k, f"gives {name!r} twice")
+            out[name] = value
+        return out
+
     def finish(self) -> None:
         """Raise :class:`ScenarioError` naming the first key of this table nobody read."""
         unknown = [k for k in self.data if k not in self._used]

@@ -382,7 +382,7 @@ def _fsw(t: Table) -> FSWSpec:
                 options["detumbled_rate"] = opts.number("detumbled_rate", "rate", positive=True)
             opts.finish()
         else:
-            options = dict(opts.data)
+            options = opts.si_options()
     t.finish()
     spec = FSWSpec(kind, options, deg)
     try:

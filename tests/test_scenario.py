@@ -145,3 +145,26 @@ def test_complete_example_of_the_docs_loads_and_runs():
     res = run(s.replace(duration=5.0), progress=False, compiled=False)
     assert res.star_tracker.shape == (5, 4) and res.gps.shape == (5, 6)  # logged at 1 Hz
     assert res.fine_sun_sensor.shape == (5, 2) and res.sun_sensors.shape == (5, 2)
+
+
+class _UserFSW:
+    """A user flight software taking SI keyword arguments."""
+
+    def __init__(self, enter_rate, hold, label="x", axes=None):
+        self.kw = (enter_rate, hold, label, axes)
+
+
+def test_user_flight_software_options_converted(tmp_path):
+    text = MINIMAL.replace('type = "none"', 'type = "tests.test_scenario:_UserFSW"\n'
+                           '[flight_software.options]\nenter_rate_deg_s = 1.0\nhold_min = 2\n'
+                           'label = "fast"\naxes_deg = [90, 180]')
+    s = Scenario.from_toml(write(tmp_path, text))
+    assert s.fsw.options == {"enter_rate": pytest.approx(math.radians(1.0)), "hold": 120.0,
+                             "label": "fast", "axes": [pytest.approx(math.pi / 2), pytest.approx(math.pi)]}
+    assert s.fsw.build().kw[1] == 120.0
+    bad = text.replace("hold_min = 2", "hold_min = 2\nhold_s = 3")
+    with pytest.raises(ScenarioError, match="hold_s: gives 'hold' twice"):
+        Scenario.from_toml(write(tmp_path, bad))
+    wrong = text.replace("hold_min = 2", "holdd = 2")
+    with pytest.raises(ScenarioError, match=r"flight_software.options: rejected by"):
+        Scenario.from_toml(write(tmp_path, wrong))
