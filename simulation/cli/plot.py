@@ -6,6 +6,8 @@ Writes ``attitude_rate.png``, ``estimation_error.png``, ``wheel_speed.png``, ``d
 
 from __future__ import annotations
 
+import sys
+
 HELP = "draw the plots of a results directory (from leosim run)"
 
 
@@ -19,6 +21,11 @@ def run(args) -> int:
     from simulation.results import Results
 
     results = Results.load(args.directory)
-    for path in plot_results(results, args.out or args.directory):
+    try:
+        paths = plot_results(results, args.out or args.directory)
+    except ImportError as exc:
+        print(f"leosim plot: {exc}", file=sys.stderr)
+        return 2
+    for path in paths:
         print(path)
     return 0

@@ -60,7 +60,11 @@ def run(args) -> int:
     if args.plots:
         from simulation.plots import plot_results
 
-        plot_results(results, args.out)
+        try:
+            plot_results(results, args.out)
+        except ImportError as exc:  # results are written; only the figures are missing
+            print(f"leosim run: {exc}", file=sys.stderr)
+            return 2
     if not args.quiet:
         print_summary(results.summary, args.out)
     return 0
