@@ -8,7 +8,7 @@ magnetometer's torquer-off window, the motor's first-order lag).
 References
 ----------
 .. [1] F. L. Markley, J. L. Crassidis, *Fundamentals of Spacecraft Attitude Determination and
-   Control*, Springer, 2014, sec. 7.4-7.5 (magnetic torquers; reaction wheels, their
+   Control*, Springer, 2014, ch. 7 (magnetic torquers; reaction wheels, their
    friction and their speed limits).
 .. [2] B. Bialke, "High fidelity mathematical modeling of reaction wheel performance",
    *Advances in the Astronautical Sciences* 98, 1998, pp. 483-496 (viscous and Coulomb

@@ -20,7 +20,7 @@ References
    attitude estimators", *J. Guidance and Control* 1(4), 1978, pp. 282-284 (gyro model with
    angle and rate random walk).
 .. [2] J. L. Crassidis, J. L. Junkins, *Optimal Estimation of Dynamic Systems*, 2nd ed., CRC
-   Press, 2012, sec. 7.2.4 (discrete-time simulation of that gyro model).
+   Press, 2012, ch. 7 (attitude estimation: the gyro model and its discrete-time simulation).
 .. [3] IEEE Std 952-1997, *IEEE Standard Specification Format Guide and Test Procedure for
    Single-Axis Interferometric Fiber Optic Gyros*, annex C (Allan variance of ARW and RRW).
 .. [4] F. L. Markley, J. L. Crassidis, *Fundamentals of Spacecraft Attitude Determination and
@@ -81,7 +81,7 @@ def misalignment_matrix(angles) -> np.ndarray:
     """Rotation matrix (sensor axes → body axes) of a small misalignment rotation vector (rad).
 
     Rodrigues' formula ``R = I + sin θ K + (1 − cos θ) K²`` of the rotation vector ``angles``
-    (Markley & Crassidis 2014, eq. 2.109).
+    (Markley & Crassidis 2014, ch. 2).
     """
     a = np.asarray(angles, dtype=float)
     theta = float(np.linalg.norm(a))
@@ -192,7 +192,7 @@ class Gyro:
 
     Between samples ``Δt = 1/rate`` apart, the bias follows ``β_{k+1} = β_k + σ_u √Δt w_u``
     and the output holds the mean bias ``(β_k + β_{k+1})/2`` plus white noise of standard
-    deviation ``√(σ_v²/Δt + σ_u² Δt/12)`` (Crassidis & Junkins [2]_, eq. 7.29 ff.). So the
+    deviation ``√(σ_v²/Δt + σ_u² Δt/12)`` (Crassidis & Junkins [2]_, ch. 7). So the
     Allan variance of the output is ``σ_v²/τ`` (ARW) at short and ``σ_u² τ/3`` (RRW) at long
     cluster times ``τ`` [3]_.
     """
@@ -292,7 +292,7 @@ class MagnetometerConfig:
 
 
 class Magnetometer:
-    """``b̃ = sat(Q(M b + bias + c·m + σ w))``, body frame, tesla (Markley & Crassidis [4]_, sec. 4.2)."""
+    """``b̃ = sat(Q(M b + bias + c·m + σ w))``, body frame, tesla (Markley & Crassidis [4]_, ch. 4)."""
 
     def __init__(self, config: MagnetometerConfig, rng: np.random.Generator):
         _check_rate(config.rate, "magnetometer")
@@ -356,7 +356,7 @@ class CoarseSunSensors:
     ``ν`` is the illumination fraction (0 in umbra: only albedo and noise remain), ``d`` the
     Sun distance, ``Φ`` the solar flux at 1 AU and ``E_alb,j`` the albedo irradiance (W/m²)
     on photodiode ``j``. Outputs are clipped at zero (a photodiode cannot source current).
-    Markley & Crassidis [4]_, sec. 4.3.
+    Markley & Crassidis [4]_, ch. 4.
     """
 
     def __init__(self, config: CoarseSunSensorConfig, rng: np.random.Generator):
@@ -450,7 +450,7 @@ class FineSunSensor:
     """Two angles ``α = atan2(s_x, s_z)``, ``β = atan2(s_y, s_z)`` of the Sun in sensor axes, plus noise.
 
     Valid only when the Sun is within ``fov`` of the boresight and ``ν ≥ min_illumination``
-    (Markley & Crassidis [4]_, sec. 4.3).
+    (Markley & Crassidis [4]_, ch. 4).
     """
 
     def __init__(self, config: FineSunSensorConfig, rng: np.random.Generator):
@@ -505,7 +505,7 @@ class StarTracker:
 
     Blinded (invalid) when the boresight lies within the Sun or Moon exclusion angle of
     those bodies, or within the Earth exclusion angle of the Earth's limb (Markley &
-    Crassidis [4]_, sec. 4.4).
+    Crassidis [4]_, ch. 4).
     """
 
     def __init__(self, config: StarTrackerConfig, rng: np.random.Generator):

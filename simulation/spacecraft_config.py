@@ -8,8 +8,8 @@ the CasADi model is made from. The TOML layout is documented in ``docs/scenario.
 References
 ----------
 .. [1] D. A. Vallado, *Fundamentals of Astrodynamics and Applications*, 4th ed., 2013,
-   sec. 8.6.2 (drag coefficient ≈ 2.2 of a flat plate in free-molecular flow).
-.. [2] O. Montenbruck, E. Gill, *Satellite Orbits*, Springer, 2000, sec. 3.4 (absorbed,
+   ch. 8 (drag coefficient ≈ 2.2 of a flat plate in free-molecular flow).
+.. [2] O. Montenbruck, E. Gill, *Satellite Orbits*, Springer, 2000, ch. 3 (absorbed,
    specular and diffuse fractions of a surface in solar radiation pressure).
 """
 
