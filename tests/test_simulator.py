@@ -41,7 +41,7 @@ def test_torque_free_matches_model_rollout_and_conserves_momentum():
 
     s = short(60.0, disturbances=(), omega0=np.radians([10.0, -5.0, 3.0]))
     s = s.replace(spacecraft=dataclasses.replace(s.spacecraft, wheels=(), wheel_speed0=np.zeros(0)))
-    res = run(s, progress=False, flight_software=Recorder())
+    res = run(s, progress=False, flight_software=Recorder(), compiled=False)
     # the symbolic model's own integration over the same 600 steps of 0.1 s
     sc = s.spacecraft.to_spacecraft()
     model = SpacecraftModel(sc, disturbances=())
@@ -185,3 +185,32 @@ def test_sun_sensors_see_albedo_of_the_exact_attitude():
 def test_inconsistent_time_steps_rejected():
     with pytest.raises(ValueError, match="fsw_period / env_step"):
         run(short(5.0, env_step=0.3), progress=False)
+
+
+def test_disturbed_motion_matches_rollout_with_each_substep_environment():
+    """All four disturbances, environment at every 0.1 s step: the simulator equals the
+    model's rollout fed the environment column of each sub-step (1e-12), so the columns
+    reach the integrator in time order."""
+    from environment.sample import environment_sample
+    from symbolic.model import SpacecraftModel
+
+    s = short(20.0, env_step=0.1, omega0=np.radians([2.0, -1.0, 0.5]))
+    s = s.replace(spacecraft=dataclasses.replace(s.spacecraft, wheels=(), wheel_speed0=np.zeros(0),
+                                                 residual_dipole=np.array([0.05, -0.02, 0.01])))
+    res = run(s, progress=False, flight_software=Recorder(), compiled=False)
+    prop, offset = s.orbit.build(s.epoch)
+    n = s.steps * s.substeps
+    t = np.arange(n) * s.dt
+    r, v = prop.propagate(t + offset)
+    env = environment_sample(t, r, v, s.epoch, s.environment).as_vector()
+    model = SpacecraftModel(s.spacecraft.to_spacecraft(), disturbances=s.disturbances)
+    xs = np.asarray(model.rollout(s.dt, n)(np.concatenate([s.q0, s.omega0]), np.zeros((3, n)), env.T)).T
+    ref = xs[s.substeps - 1 :: s.substeps][:-1]
+    np.testing.assert_allclose(res.omega[1:], ref[:, 4:7], rtol=0, atol=1e-12)
+    # the residual dipole torque is what drives the difference from torque-free motion here
+    tq = dict(zip(res.torque_names, np.moveaxis(res.torques, 1, 0), strict=True))
+    assert np.abs(tq["residual_dipole"]).max() > 1e-7
+    # a time-reversed environment would not match
+    xs_rev = np.asarray(model.rollout(s.dt, n)(np.concatenate([s.q0, s.omega0]), np.zeros((3, n)),
+                                               env[::-1].T)).T
+    assert np.abs(xs_rev[s.substeps - 1 :: s.substeps][:-1, 4:7] - res.omega[1:]).max() > 1e-9
