@@ -19,13 +19,15 @@ from simulation.scenario import Scenario
 from simulation.simulator import run as simulate
 
 
-def _best(scenario, repeat: int = 3) -> tuple[float, object]:
-    best, res = float("inf"), None
+def _best(scenario, repeat: int = 3) -> tuple[float, float, object]:
+    """Best wall time and best process CPU time (s) of ``repeat`` runs, and the last result."""
+    best, cpu, res = float("inf"), float("inf"), None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = simulate(scenario, progress=False)
         best = min(best, time.perf_counter() - t0)
-    return best, res
+        cpu = min(cpu, time.process_time() - c0)
+    return best, cpu, res
 
 
 def run() -> list[Row]:
@@ -35,12 +37,14 @@ def run() -> list[Row]:
     cases = [
         ("1 orbit, 0.1 s dynamics, 1 Hz FSW, environment every 1 s", base),
         ("1 orbit, 0.1 s dynamics, 1 Hz FSW, environment every 0.1 s", base.replace(env_step=0.1)),
-        ("1 orbit, 0.1 s dynamics, 10 Hz FSW", base.replace(fsw_period=0.1, log_period=0.1, env_step=0.1)),
+        ("1 orbit, 0.1 s dynamics, 10 Hz FSW",
+         base.replace(fsw_period=0.1, log_period=0.1, env_step=0.1)),
     ]
     for name, scn in cases:
-        wall, res = _best(scn)
+        wall, cpu, res = _best(scn)
         steps = res.summary["dynamics_steps"]
-        rows.append(Row("simulator", name, wall, "s", f"{wall / steps * 1e6:.1f} us/dynamics step, "
+        rows.append(Row("simulator", name, wall, "s",
+                        f"CPU {cpu:.2f} s, {wall / steps * 1e6:.1f} us/dynamics step, "
                         f"x{res.summary['sim_duration_s'] / wall:.0f} real time"))
     day = base.replace(duration=86400.0)
     t0 = time.perf_counter()
