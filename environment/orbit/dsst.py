@@ -1,0 +1,302 @@
+"""DSSTPropagator: the Draper Semi-analytical Satellite Theory (first order, quadrature form).
+
+Mean equinoctial elements are integrated with large steps (hours to a day) using the
+revolution-averaged rates of :class:`environment.orbit.dsst_theory.DSSTModel` (zonal
+harmonics J2…J6, atmospheric drag, Sun and Moon), interpolated between the steps by cubic
+Hermite polynomials (fixed-step RK4) or the integrator's dense output (DOP853), and turned
+into osculating GCRF states at every requested time by adding the first-order zonal
+short-periodic terms.
+
+Accuracy (tests/test_dsst.py): on the Ørsted orbit with zonals J2–J6, against a DOP853
+(rtol 1e-12) integration of the same zonal field, the osculating position stays within
+300 m over one day (about 60 m measured); mean a, eccentricity vector and node follow the
+numerically averaged osculating elements over 30 days (tolerances in the tests).
+
+References
+----------
+Danielson, D. A., Sagovac, C. P., Neta, B., Early, L. W., *Semianalytic Satellite Theory*,
+NPS-MA-95-002, Naval Postgraduate School, 1995.
+Cefola, P. J., "Equinoctial orbit elements — application to artificial satellite orbits",
+AIAA 72-937, 1972.
+Hoots, F. R., Roehrich, R. L., *Spacetrack Report #3*, 1980, and Vallado, D. A. et al.,
+"Revisiting Spacetrack Report #3", AIAA 2006-6753 (the SGP4 state used by ``from_tle``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicHermiteSpline
+
+from environment import constants as c
+from environment.frames import teme_to_gcrf
+from environment.orbit.base import DecayError, EarthOrientation, Propagator
+from environment.orbit.dsst_forces import Drag, ThirdBody, ZonalField, earth_pole_gcrf
+from environment.orbit.dsst_theory import DSSTModel
+from environment.orbit.elements import cartesian_to_equinoctial
+from environment.orbit.equinoctial import equinoctial_state
+from environment.time import Epoch
+
+__all__ = ["DSSTPropagator"]
+
+_INTEGRATORS = ("rk4", "dop853")
+
+
+def _third_body(spec) -> ThirdBody:
+    if isinstance(spec, ThirdBody):
+        return spec
+    if spec == "sun":
+        return ThirdBody.sun()
+    if spec == "moon":
+        return ThirdBody.moon()
+    raise ValueError(f"third_bodies: {spec!r} is not 'sun', 'moon' or a ThirdBody")
+
+
+class DSSTPropagator(Propagator):
+    """Semianalytic propagator of mean equinoctial elements (DSST, first order).
+
+    Parameters
+    ----------
+    mean_elements : array_like, shape (6,)
+        Mean equinoctial elements (a [m], h, k, p, q, lam [rad]) at the epoch, GCRF, I = +1
+        (see :class:`environment.orbit.elements.EquinoctialElements`). Use :meth:`from_state`
+        or :meth:`from_tle` to start from an osculating state.
+    epoch : Epoch or str
+        Epoch of the elements (UTC).
+    zonal_degree : int
+        Highest zonal harmonic, 2…6 (EGM96 J2…J6), or 0 for none.
+    zonal_axis : {"itrf", "gcrf"} or array_like
+        Symmetry axis of the zonal field: the Earth's pole at the epoch (CIP, held fixed over
+        the propagation), the GCRF z axis, or a GCRF vector.
+    drag : Drag or None
+        Atmospheric drag (atmosphere model and ballistic coefficient).
+    third_bodies : sequence of {"sun", "moon"} or ThirdBody
+        Point-mass third bodies (positions from environment.ephemeris for the names).
+    integrator : {"rk4", "dop853"}
+        Fixed-step RK4 with ``step`` (s) and Hermite interpolation, or scipy's adaptive DOP853
+        (``rtol``, ``atol``; ``step`` is then the largest step) with its dense output.
+    step : float
+        Integration step, s (default half a day).
+    rtol, atol : float
+        DOP853 tolerances (``atol`` on the elements scaled by (a, 1, 1, 1, 1, 1)).
+    min_altitude : float
+        Lowest mean perigee altitude above the equatorial radius, m; below it the
+        propagation stops with :class:`DecayError` naming the time.
+    n_average, n_short_periodic : int
+        Quadrature nodes of the averaging and samples of the short-periodic series.
+    mu : float
+        Central gravitational parameter, m³/s² (EGM96, that of the J_n).
+    eop : EarthOrientation, optional
+        Earth orientation (frames of the output and the pole).
+
+    Raises
+    ------
+    ValueError
+        For non-elliptic elements (e ≥ 1 or a ≤ 0), naming the value, or a bad option.
+    """
+
+    native_frame = "gcrf"
+
+    def __init__(self, mean_elements, epoch, *, zonal_degree: int = 6, zonal_axis="itrf",
+                 drag: Drag | None = None, third_bodies=(), integrator: str = "rk4",
+                 step: float = 43200.0, rtol: float = 1e-11, atol: float = 1e-13,
+                 min_altitude: float = 100e3, n_average: int = 48, n_short_periodic: int = 32,
+                 mu: float = c.EGM96_GM, eop: EarthOrientation | None = None):
+        super().__init__(epoch, eop)
+        y0 = np.asarray(mean_elements, dtype=float)
+        if y0.shape != (6,) or not np.all(np.isfinite(y0)):
+            raise ValueError(f"mean_elements: expected 6 finite values (a, h, k, p, q, lam), "
+                             f"got {mean_elements!r}")
+        _check_elements(y0)
+        if integrator not in _INTEGRATORS:
+            raise ValueError(f"integrator={integrator!r}: expected one of {_INTEGRATORS}")
+        if not (np.isfinite(step) and step > 0.0):
+            raise ValueError(f"step={step!r} must be a positive number of seconds")
+        if zonal_degree not in (0, 2, 3, 4, 5, 6):
+            raise ValueError(f"zonal_degree={zonal_degree!r} must be 0 (none) or 2..6")
+        zonal = None
+        if zonal_degree:
+            zonal = ZonalField(zonal_degree, self._axis(zonal_axis), mu=mu)
+        self.model = DSSTModel(
+            self.epoch, mu, zonal,
+            forces=() if drag is None else (drag,),
+            third_bodies=tuple(_third_body(b) for b in third_bodies),
+            n_average=n_average, n_short_periodic=n_short_periodic,
+        )
+        self.mu = float(mu)
+        self.mean0 = y0
+        self.integrator = integrator
+        self.step = float(step)
+        self.rtol = float(rtol)
+        self.atol = float(atol)
+        self.min_altitude = float(min_altitude)
+
+    def _axis(self, spec) -> np.ndarray:
+        if isinstance(spec, str):
+            if spec == "gcrf":
+                return np.array([0.0, 0.0, 1.0])
+            if spec == "itrf":
+                return earth_pole_gcrf(self.epoch.jd_utc(0.0))
+            raise ValueError(f"zonal_axis={spec!r}: expected 'itrf', 'gcrf' or a 3-vector")
+        return np.asarray(spec, dtype=float)
+
+    # --- construction from osculating states -----------------------------------------
+    @classmethod
+    def from_state(cls, r, v, epoch, **options) -> DSSTPropagator:
+        """Propagator whose osculating state at ``epoch`` is (r, v) (m, m/s, GCRF).
+
+        The mean elements are found by fixed-point iteration of mean = osc − η(mean) with the
+        model's short-periodic terms; ``options`` are those of the constructor.
+        """
+        from environment._checks import as_vectors
+
+        r = as_vectors(r, "r")
+        v = as_vectors(v, "v")
+        if r.shape != (3,) or v.shape != (3,):
+            raise ValueError(f"from_state: expected one state, got r {r.shape}, v {v.shape}")
+        mu = options.get("mu", c.EGM96_GM)
+        y_osc = np.array(cartesian_to_equinoctial(r, v, mu), dtype=float)
+        prop = cls(y_osc, epoch, **options)
+        prop.mean0 = prop.model.osculating_to_mean(y_osc)
+        _check_elements(prop.mean0)
+        return prop
+
+    @classmethod
+    def from_tle(cls, tle, **options) -> DSSTPropagator:
+        """Propagator through the SGP4 state of ``tle`` at its epoch (TEME → GCRF).
+
+        The TLE's own mean elements belong to SGP4's theory, not this one; the SGP4
+        osculating state at the epoch is converted to DSST mean elements (:meth:`from_state`).
+        """
+        from sgp4.api import Satrec
+
+        sat = Satrec.twoline2rv(tle.line1, tle.line2)
+        err, r_km, v_kms = sat.sgp4_tsince(0.0)
+        if err != 0:
+            raise ValueError(f"from_tle: SGP4 error code {err} at the epoch of {tle.satnum}")
+        epoch = Epoch(tle.epoch)
+        eop = options.get("eop") or EarthOrientation()
+        r, v = teme_to_gcrf(np.asarray(r_km) * 1e3, np.asarray(v_kms) * 1e3, epoch.jd_utc(0.0), *eop.args())
+        return cls.from_state(r, v, epoch, **options)
+
+    # --- mean elements -------------------------------------------------------------------
+    def _rates(self, t, y):
+        return self.model.mean_rates(y, t)
+
+    def _perigee_altitude(self, y) -> np.ndarray:
+        e = np.hypot(y[..., 1], y[..., 2])
+        return y[..., 0] * (1.0 - e) - c.R_EARTH
+
+    def _decay(self, t0, y0, t1, y1):
+        alt0, alt1 = self._perigee_altitude(y0), self._perigee_altitude(y1)
+        frac = 1.0 if not alt0 > alt1 else min(1.0, max(0.0, (alt0 - self.min_altitude) / (alt0 - alt1)))
+        raise self._decay_error(float(t0 + frac * (t1 - t0)))
+
+    def _decay_error(self, t_dec: float) -> DecayError:
+        return DecayError(
+            f"DSSTPropagator: mean perigee altitude fell below min_altitude={self.min_altitude:.0f} m "
+            f"at t={t_dec:.1f} s ({self.epoch.isoformat(t_dec, 0)})", t_dec
+        )
+
+    def _rk4_branch(self, t_end: float):
+        """Nodes, mean elements and rates of RK4 from 0 to t_end (either sign)."""
+        n = max(1, math.ceil(abs(t_end) / self.step))
+        ts = np.linspace(0.0, t_end, n + 1)
+        ys = np.empty((n + 1, 6))
+        ds = np.empty((n + 1, 6))
+        ys[0] = self.mean0
+        with np.errstate(invalid="ignore"):
+            for i in range(n):
+                h = ts[i + 1] - ts[i]
+                t, y = ts[i], ys[i]
+                k1 = self._rates(t, y)
+                ds[i] = k1
+                k2 = self._rates(t + 0.5 * h, y + 0.5 * h * k1)
+                k3 = self._rates(t + 0.5 * h, y + 0.5 * h * k2)
+                k4 = self._rates(t + h, y + h * k3)
+                ys[i + 1] = y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                if not self._perigee_altitude(ys[i + 1]) > self.min_altitude:
+                    self._decay(t, y, ts[i + 1], ys[i + 1])
+            ds[n] = self._rates(ts[n], ys[n])
+        return ts, ys, ds
+
+    def _rk4_interpolant(self, t_lo: float, t_hi: float):
+        parts = [self._rk4_branch(t) for t in (t_lo, t_hi) if t != 0.0]
+        if not parts:
+            return lambda t: np.broadcast_to(self.mean0, np.shape(t) + (6,)).copy()
+        ts = np.concatenate([p[0] for p in parts])
+        ys = np.concatenate([p[1] for p in parts])
+        ds = np.concatenate([p[2] for p in parts])
+        order = np.argsort(ts)
+        ts, keep = np.unique(ts[order], return_index=True)
+        spline = CubicHermiteSpline(ts, ys[order][keep], ds[order][keep], axis=0)
+        return spline
+
+    def _dop853_interpolant(self, t_lo: float, t_hi: float):
+        scale = np.array([self.mean0[0], 1.0, 1.0, 1.0, 1.0, 1.0])
+
+        def event(t, y):
+            return self._perigee_altitude(y) - self.min_altitude
+
+        event.terminal = True
+        sols = []
+        for t_end in (t_lo, t_hi):
+            if t_end == 0.0:
+                continue
+            with np.errstate(invalid="ignore"):
+                sol = solve_ivp(self._rates, (0.0, t_end), self.mean0, method="DOP853", rtol=self.rtol,
+                                atol=self.atol * scale, max_step=self.step, dense_output=True,
+                                events=event)
+            if sol.status == 1:
+                raise self._decay_error(float(sol.t_events[0][0]))
+            if sol.status != 0:
+                raise DecayError(f"DSSTPropagator: integration failed ({sol.message})", float(sol.t[-1]))
+            sols.append((t_end, sol.sol))
+
+        def evaluate(t):
+            t = np.asarray(t, dtype=float)
+            out = np.broadcast_to(self.mean0, t.shape + (6,)).copy()
+            for t_end, f in sols:
+                sel = (t < 0.0) if t_end < 0.0 else (t > 0.0)
+                if np.any(sel):
+                    out[sel] = f(t[sel]).T
+            return out
+
+        return evaluate
+
+    def mean_elements(self, t) -> np.ndarray:
+        """Mean equinoctial elements (…, 6) at ``t`` seconds since the epoch (any shape).
+
+        Raises
+        ------
+        DecayError
+            If the mean perigee altitude drops below ``min_altitude`` inside the span.
+        """
+        t = np.asarray(t, dtype=float)
+        if not np.all(np.isfinite(t)):
+            raise ValueError("mean_elements: times must be finite seconds since the epoch")
+        t_lo, t_hi = min(0.0, float(t.min(initial=0.0))), max(0.0, float(t.max(initial=0.0)))
+        build = self._rk4_interpolant if self.integrator == "rk4" else self._dop853_interpolant
+        return np.asarray(build(t_lo, t_hi)(t), dtype=float)
+
+    def osculating_elements(self, t) -> np.ndarray:
+        """Osculating equinoctial elements (…, 6) at ``t`` (mean + short-periodic)."""
+        return self.model.mean_to_osculating(self.mean_elements(t))
+
+    def _propagate_native(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        y = self.osculating_elements(t)
+        bad = ~(np.hypot(y[..., 1], y[..., 2]) < 1.0)
+        if np.any(bad):
+            t_bad = float(t[int(np.argmax(bad))])
+            raise DecayError(f"DSSTPropagator: osculating orbit not elliptic at t={t_bad!r} s", t_bad)
+        return equinoctial_state(y, self.mu)
+
+
+def _check_elements(y: np.ndarray) -> None:
+    e = float(np.hypot(y[1], y[2]))
+    if not e < 1.0:
+        raise ValueError(f"eccentricity e={e!r} is not elliptic (need e < 1)")
+    if not y[0] > 0.0:
+        raise ValueError(f"semi-major axis a={float(y[0])!r} m must be positive")

@@ -1,0 +1,183 @@
+"""The semianalytic theory behind DSSTPropagator: averaged rates and short-periodic terms.
+
+Mean equinoctial elements ``y = (a, h, k, p, q, lam)`` (see environment.orbit.equinoctial)
+evolve by the rates of the osculating elements averaged over one revolution of the mean
+Keplerian orbit (first-order averaging, Danielson et al. 1995 §2.2 and §3.1):
+
+    dy/dt = (0, 0, 0, 0, 0, n(a)) + (1/2π) ∮ G(y, λ) dλ,
+
+where G = (∂y/∂v) · a_pert is the Gauss form of the variation of parameters
+(:func:`environment.orbit.equinoctial.gauss_rates`) and a_pert the sum of the perturbing
+accelerations at the point of the mean orbit. The average is computed by quadrature for
+every force, zonal harmonics included (the documented alternative to the closed-form DSST
+zonal recurrences in V_{n,s}, K^{n,s}_0 and G_s/H_s): dλ = (r/a) dF turns it into an
+integral over the eccentric longitude F, and ``n_average`` nodes equally spaced in F with
+weights (r/a)/n_average (the trapezoidal rule) integrate it. For a periodic analytic
+integrand that rule converges geometrically (Trefethen & Weideman 2014), and the equal
+spacing in F places nodes closer in time near perigee, where drag acts.
+
+The short-periodic variation η (osculating = mean + η) is the zero-mean solution of the
+first-order homological equations n ∂η/∂λ = G − Ḡ for (a, h, k, p, q) and
+n ∂η_λ/∂λ = G_λ − Ḡ_λ − (3n/2a) η_a for the mean longitude (the second term carries the
+change of the mean motion with the short-periodic a; Danielson et al. 1995 §2.3,
+eq. 2.3-5). η is obtained numerically: G is sampled at ``n_short_periodic`` mean longitudes
+equally spaced from the current λ, its discrete Fourier series is integrated term by term
+(coefficient of e^{ijλ} divided by i j n) and summed at λ. Only the zonal field enters η
+(first order in J2…Jn); drag and third-body short-periodic terms are omitted (tens of cm
+to a few metres in LEO, below the accuracy of a first-order theory).
+
+References
+----------
+Danielson, D. A., Sagovac, C. P., Neta, B., Early, L. W., *Semianalytic Satellite Theory*,
+NPS-MA-95-002, Naval Postgraduate School, 1995, §2.2 (averaged equations), §2.3
+(short-periodic functions), §3.1 (Gaussian quadrature averaging).
+McClain, W. D., *A Recursively Formulated First-Order Semianalytic Artificial Satellite
+Theory Based on the Generalized Method of Averaging*, CSC/TR-77/6010, 1977, vol. 1, ch. 2–3.
+Trefethen, L. N., Weideman, J. A. C., "The exponentially convergent trapezoidal rule",
+*SIAM Review* 56(3), 385–458, 2014.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from environment.orbit.base import DecayError
+from environment.orbit.dsst_forces import ZonalField
+from environment.orbit.equinoctial import eccentric_longitude, equinoctial_state, gauss_rates
+from environment.time import Epoch
+
+__all__ = ["DSSTModel"]
+
+TWO_PI = 2.0 * np.pi
+
+
+class DSSTModel:
+    """Averaged rates and short-periodic terms of a set of perturbations.
+
+    Parameters
+    ----------
+    epoch : Epoch
+        Time origin of the ``t`` arguments (s since epoch).
+    mu : float
+        Central gravitational parameter, m³/s².
+    zonal : ZonalField or None
+        Zonal harmonics (averaged, and the source of the short-periodic terms).
+    forces : sequence
+        Other perturbations with ``acceleration(r, v, jd_utc)`` (drag, …).
+    third_bodies : sequence of ThirdBody
+        Point-mass bodies; their position is taken at the mean-element time.
+    n_average : int
+        Quadrature nodes of the averaging (≥ 8).
+    n_short_periodic : int
+        Samples of the short-periodic Fourier series (even, ≥ 8; harmonics up to half of it).
+    """
+
+    def __init__(self, epoch: Epoch, mu: float, zonal: ZonalField | None = None, forces=(),
+                 third_bodies=(), n_average: int = 48, n_short_periodic: int = 32):
+        if int(n_average) < 8:
+            raise ValueError(f"DSSTModel: n_average={n_average!r} must be at least 8")
+        if int(n_short_periodic) < 8 or int(n_short_periodic) % 2:
+            raise ValueError(f"DSSTModel: n_short_periodic={n_short_periodic!r} must be even and >= 8")
+        self.epoch = epoch
+        self.mu = float(mu)
+        self.zonal = zonal
+        self.forces = tuple(forces)
+        self.third_bodies = tuple(third_bodies)
+        self._big_f = TWO_PI * np.arange(int(n_average)) / int(n_average)
+        self._sp_offsets = TWO_PI * np.arange(int(n_short_periodic)) / int(n_short_periodic)
+
+    # ---------------------------------------------------------------------------------
+    def _accelerations(self, r, v, t_nodes, t_mean) -> np.ndarray:
+        """Sum of the perturbing accelerations at the nodes (…, M, 3)."""
+        acc = np.zeros_like(r)
+        if self.zonal is not None:
+            acc += self.zonal.acceleration(r)
+        if self.forces:
+            jd_nodes = self.epoch.jd_utc(t_nodes)
+            for force in self.forces:
+                acc += force.acceleration(r, v, jd_nodes)
+        if self.third_bodies:
+            jd = self.epoch.jd_utc(t_mean)
+            for body in self.third_bodies:
+                s = np.asarray(body.position(jd), dtype=float)[..., None, :]
+                acc += body.acceleration(r, v, jd, body_position=s)
+        return acc
+
+    def mean_rates(self, y, t) -> np.ndarray:
+        """d y/dt of the mean elements ``y`` (…, 6) at ``t`` (…) s since the epoch.
+
+        Includes the Keplerian mean motion in d lam/dt. Raises :class:`DecayError` for
+        elements that no longer describe an ellipse (a ≤ 0 or e ≥ 1).
+        """
+        y = np.asarray(y, dtype=float)
+        t = np.asarray(t, dtype=float)
+        a, h, k = y[..., 0], y[..., 1], y[..., 2]
+        e2 = h * h + k * k
+        if np.any(~(a > 0.0)) or np.any(~(e2 < 1.0)):
+            bad = float(np.broadcast_to(t, a.shape).flat[int(np.argmax(~((a > 0) & (e2 < 1))))])
+            raise DecayError(f"DSST: mean orbit is no longer elliptic (a, e) at t={bad!r} s", bad)
+        n = np.sqrt(self.mu / a**3)
+        big_f = np.broadcast_to(self._big_f, y.shape[:-1] + self._big_f.shape)
+        sf, cf = np.sin(big_f), np.cos(big_f)
+        lam_nodes = big_f + h[..., None] * cf - k[..., None] * sf
+        el = np.repeat(y[..., None, :], big_f.shape[-1], axis=-2)
+        el[..., 5] = lam_nodes
+        r, v = equinoctial_state(el, self.mu, big_f)
+        dt = (np.remainder(lam_nodes - y[..., 5:6] + np.pi, TWO_PI) - np.pi) / n[..., None]
+        acc = self._accelerations(r, v, t[..., None] + dt, t)
+        rates = gauss_rates(el, r, v, acc, self.mu)
+        weight = (1.0 - k[..., None] * cf - h[..., None] * sf) / big_f.shape[-1]
+        mean = np.einsum("...m,...mj->...j", weight, rates)
+        mean[..., 5] += n
+        return mean
+
+    def short_periodic(self, y) -> np.ndarray:
+        """First-order zonal short-periodic variation η (…, 6): osculating = mean + η.
+
+        ``y`` are mean elements (…, 6); zero when the model has no zonal field.
+        """
+        y = np.asarray(y, dtype=float)
+        if self.zonal is None:
+            return np.zeros_like(y)
+        m = self._sp_offsets.size
+        a, h, k = y[..., 0], y[..., 1], y[..., 2]
+        n = np.sqrt(self.mu / a**3)
+        el = np.repeat(y[..., None, :], m, axis=-2)
+        el[..., 5] = y[..., 5:6] + self._sp_offsets
+        big_f = eccentric_longitude(el[..., 5], h[..., None], k[..., None])
+        r, v = equinoctial_state(el, self.mu, big_f)
+        rates = gauss_rates(el, r, v, self.zonal.acceleration(r), self.mu)
+        coef = np.fft.rfft(rates, axis=-2)[..., 1 : m // 2, :] / m  # harmonics j = 1 … m/2 − 1
+        j = np.arange(1, m // 2)[:, None]
+        ij = 1j * j
+        coef[..., 5] -= 1.5 / a[..., None] * coef[..., 0] / ij[..., 0]
+        return 2.0 * np.real(coef / (ij * n[..., None, None])).sum(axis=-2)
+
+    def mean_to_osculating(self, y) -> np.ndarray:
+        """Osculating elements (…, 6) of mean elements ``y`` (…, 6)."""
+        y = np.asarray(y, dtype=float)
+        return y + self.short_periodic(y)
+
+    def osculating_to_mean(self, y_osc, tol: float = 1e-13, max_iter: int = 50) -> np.ndarray:
+        """Mean elements whose osculating image is ``y_osc`` (…, 6), by fixed-point iteration.
+
+        y ← y_osc − η(y), from y = y_osc; the map contracts by about J2, so a few iterations
+        reach ``tol`` (relative in a, absolute in the other elements).
+
+        Raises
+        ------
+        ValueError
+            If the iteration does not converge in ``max_iter`` steps.
+        """
+        y_osc = np.asarray(y_osc, dtype=float)
+        y = y_osc.copy()
+        scale = np.concatenate([y_osc[..., :1], np.ones_like(y_osc[..., 1:])], axis=-1)
+        for _ in range(max_iter):
+            y_new = y_osc - self.short_periodic(y)
+            change = np.max(np.abs(y_new - y) / scale)
+            y = y_new
+            if change < tol:
+                return y
+        raise ValueError(
+            f"osculating_to_mean: no convergence after {max_iter} iterations (last change {change:.3e})"
+        )
