@@ -159,7 +159,7 @@ class DSSTPropagator(Propagator):
         mu = options.get("mu", c.EGM96_GM)
         y_osc = np.array(cartesian_to_equinoctial(r, v, mu), dtype=float)
         prop = cls(y_osc, epoch, **options)
-        prop.mean0 = prop.model.osculating_to_mean(y_osc)
+        prop.mean0 = prop.model.osculating_to_mean(y_osc, 0.0)
         _check_elements(prop.mean0)
         return prop
 
@@ -283,7 +283,8 @@ class DSSTPropagator(Propagator):
 
     def osculating_elements(self, t) -> np.ndarray:
         """Osculating equinoctial elements (…, 6) at ``t`` (mean + short-periodic)."""
-        return self.model.mean_to_osculating(self.mean_elements(t))
+        t = np.asarray(t, dtype=float)
+        return self.model.mean_to_osculating(self.mean_elements(t), t)
 
     def _propagate_native(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         y = self.osculating_elements(t)

@@ -22,9 +22,11 @@ n ∂η_λ/∂λ = G_λ − Ḡ_λ − (3n/2a) η_a for the mean longitude (the 
 change of the mean motion with the short-periodic a; Danielson et al. 1995 §2.3,
 eq. 2.3-5). η is obtained numerically: G is sampled at ``n_short_periodic`` mean longitudes
 equally spaced from the current λ, its discrete Fourier series is integrated term by term
-(coefficient of e^{ijλ} divided by i j n) and summed at λ. Only the zonal field enters η
-(first order in J2…Jn); drag and third-body short-periodic terms are omitted (tens of cm
-to a few metres in LEO, below the accuracy of a first-order theory).
+(coefficient of e^{ijλ} divided by i j n) and summed at λ. The conservative perturbations
+enter η: the zonal field (first order in J2…Jn) and the third bodies (held at their
+position of the mean time; their short-periodic a of about a metre in LEO would otherwise
+bias the mean motion and drift the along-track position by hundreds of metres in days).
+Drag short-periodic terms are omitted (centimetres in LEO).
 
 References
 ----------
@@ -96,12 +98,7 @@ class DSSTModel:
             jd_nodes = self.epoch.jd_utc(t_nodes)
             for force in self.forces:
                 acc += force.acceleration(r, v, jd_nodes)
-        if self.third_bodies:
-            jd = self.epoch.jd_utc(t_mean)
-            for body in self.third_bodies:
-                s = np.asarray(body.position(jd), dtype=float)[..., None, :]
-                acc += body.acceleration(r, v, jd, body_position=s)
-        return acc
+        return acc + self._third_body_acceleration(r, t_mean)
 
     def mean_rates(self, y, t) -> np.ndarray:
         """d y/dt of the mean elements ``y`` (…, 6) at ``t`` (…) s since the epoch.
@@ -131,14 +128,27 @@ class DSSTModel:
         mean[..., 5] += n
         return mean
 
-    def short_periodic(self, y) -> np.ndarray:
-        """First-order zonal short-periodic variation η (…, 6): osculating = mean + η.
+    def _third_body_acceleration(self, r, t) -> np.ndarray:
+        """Third-body perturbations at nodes r (…, M, 3), bodies at the mean time t (…)."""
+        acc = np.zeros_like(r)
+        if self.third_bodies:
+            jd = self.epoch.jd_utc(t)
+            for body in self.third_bodies:
+                s = np.asarray(body.position(jd), dtype=float)[..., None, :]
+                acc += body.acceleration(r, None, jd, body_position=s)
+        return acc
 
-        ``y`` are mean elements (…, 6); zero when the model has no zonal field.
+    def short_periodic(self, y, t) -> np.ndarray:
+        """First-order short-periodic variation η (…, 6) of the conservative perturbations
+        (zonal field and third bodies): osculating = mean + η.
+
+        ``y`` are mean elements (…, 6) at ``t`` (…) s since the epoch; zero without zonal
+        field and third bodies.
         """
         y = np.asarray(y, dtype=float)
-        if self.zonal is None:
+        if self.zonal is None and not self.third_bodies:
             return np.zeros_like(y)
+        t = np.broadcast_to(np.asarray(t, dtype=float), y.shape[:-1])
         m = self._sp_offsets.size
         a, h, k = y[..., 0], y[..., 1], y[..., 2]
         n = np.sqrt(self.mu / a**3)
@@ -146,20 +156,23 @@ class DSSTModel:
         el[..., 5] = y[..., 5:6] + self._sp_offsets
         big_f = eccentric_longitude(el[..., 5], h[..., None], k[..., None])
         r, v = equinoctial_state(el, self.mu, big_f)
-        rates = gauss_rates(el, r, v, self.zonal.acceleration(r), self.mu)
+        acc = self._third_body_acceleration(r, t)
+        if self.zonal is not None:
+            acc += self.zonal.acceleration(r)
+        rates = gauss_rates(el, r, v, acc, self.mu)
         coef = np.fft.rfft(rates, axis=-2)[..., 1 : m // 2, :] / m  # harmonics j = 1 … m/2 − 1
         j = np.arange(1, m // 2)[:, None]
         ij = 1j * j
         coef[..., 5] -= 1.5 / a[..., None] * coef[..., 0] / ij[..., 0]
         return 2.0 * np.real(coef / (ij * n[..., None, None])).sum(axis=-2)
 
-    def mean_to_osculating(self, y) -> np.ndarray:
-        """Osculating elements (…, 6) of mean elements ``y`` (…, 6)."""
+    def mean_to_osculating(self, y, t) -> np.ndarray:
+        """Osculating elements (…, 6) of mean elements ``y`` (…, 6) at ``t`` (…) s."""
         y = np.asarray(y, dtype=float)
-        return y + self.short_periodic(y)
+        return y + self.short_periodic(y, t)
 
-    def osculating_to_mean(self, y_osc, tol: float = 1e-13, max_iter: int = 50) -> np.ndarray:
-        """Mean elements whose osculating image is ``y_osc`` (…, 6), by fixed-point iteration.
+    def osculating_to_mean(self, y_osc, t, tol: float = 1e-13, max_iter: int = 50) -> np.ndarray:
+        """Mean elements whose osculating image at ``t`` is ``y_osc`` (…, 6), by fixed-point iteration.
 
         y ← y_osc − η(y), from y = y_osc; the map contracts by about J2, so a few iterations
         reach ``tol`` (relative in a, absolute in the other elements).
@@ -173,7 +186,7 @@ class DSSTModel:
         y = y_osc.copy()
         scale = np.concatenate([y_osc[..., :1], np.ones_like(y_osc[..., 1:])], axis=-1)
         for _ in range(max_iter):
-            y_new = y_osc - self.short_periodic(y)
+            y_new = y_osc - self.short_periodic(y, t)
             change = np.max(np.abs(y_new - y) / scale)
             y = y_new
             if change < tol:

@@ -1,0 +1,314 @@
+"""DSSTPropagator and its parts against independent references.
+
+References used here:
+- finite differences of cartesian_to_equinoctial (the Gauss rates), the Keplerian route of
+  environment.orbit.elements (the equinoctial state);
+- finite differences of the zonal potential built from scipy's Legendre polynomials;
+- the direct two-term third-body formula;
+- numerical integrations with scipy DOP853 (rtol 1e-12) of the osculating equations of
+  motion in GCRF with the same forces (zonal J2–J6 about the GCRF pole, a test Moon), written
+  in this file; the zonal acceleration of the reference is ZonalField, itself checked
+  against the potential above;
+- the analytic decay rate of a circular orbit in a constant-density atmosphere,
+  da/dt = −ρ C_d (A/m) sqrt(μ a), and, for an eccentric orbit in an exponential atmosphere,
+  the one-dimensional integral of King-Hele's theory evaluated by scipy.integrate.quad.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import quad, solve_ivp
+from scipy.special import eval_legendre
+
+from environment import constants as c
+from environment.orbit.base import DecayError
+from environment.orbit.dsst import DSSTPropagator
+from environment.orbit.dsst_forces import Drag, ThirdBody, ZonalField
+from environment.orbit.elements import (
+    cartesian_to_equinoctial,
+    equinoctial_to_cartesian,
+    keplerian_to_equinoctial,
+)
+from environment.orbit.equinoctial import equinoctial_state, gauss_rates
+from environment.orbit.tle import TLE
+
+MU = c.EGM96_GM
+ORSTED = (
+    "1 25635U 99008B   02039.19776638  .00002964  00000-0  76752-3 0  5333",
+    "2 25635  96.4789 110.2920 0148581  79.4653 282.3232 14.43879506155754",
+)
+GCRF_POLE = np.array([0.0, 0.0, 1.0])
+
+
+def _reference(r0, v0, t_eval, accel):
+    """DOP853, rtol 1e-12, of r'' = −μ r/|r|³ + accel(r, t) from (r0, v0) at t = 0."""
+
+    def rhs(t, y):
+        r = y[:3]
+        return np.concatenate([y[3:], -MU * r / np.dot(r, r) ** 1.5 + accel(r, t)])
+
+    t_end = float(t_eval[-1])
+    sol = solve_ivp(rhs, (0.0, t_end), np.concatenate([r0, v0]), method="DOP853", rtol=1e-12,
+                    atol=1e-6, dense_output=True)
+    assert sol.success
+    return sol.sol
+
+
+# --- equinoctial machinery ----------------------------------------------------------------
+@pytest.mark.parametrize("e", [0.0, 1e-4, 0.0149, 0.3, 0.8])
+def test_gauss_rates_equal_finite_differences_of_elements(e):
+    """Gauss rates equal the change of the osculating elements under a velocity kick d·ε,
+    by central differences of cartesian_to_equinoctial (1e-5 relative, or the difference
+    noise 1e-4 m/s in a and 2e-11 /s in the others)."""
+    rng = np.random.default_rng(7)
+    el = np.array([7.1e6, 0.6 * e, 0.8 * e, 0.3, -0.5, 1.2])
+    r, v = equinoctial_state(el, MU)
+    for _ in range(3):
+        d = rng.normal(size=3) * 1e-2
+        rates = gauss_rates(el, r, v, d, MU)
+        eps = 1e-3
+        hi = np.array(cartesian_to_equinoctial(r, v + eps * d, MU))
+        lo = np.array(cartesian_to_equinoctial(r, v - eps * d, MU))
+        fd = (hi - lo) / (2.0 * eps)
+        # difference noise: ~1e-16 relative state error over a 1e-5 m/s kick
+        tol = 1e-5 * np.abs(fd) + np.r_[1e-4, [2e-11] * 5]
+        assert np.all(np.abs(rates - fd) <= tol), (rates, fd)
+
+
+def test_equinoctial_state_equals_keplerian_route():
+    """The direct equinoctial position/velocity equals the Keplerian route (1e-6 m, 1e-9 m/s)."""
+    el = keplerian_to_equinoctial(7.2e6, 0.2, 1.1, 2.0, 0.4, np.linspace(0, 20, 50))
+    y = np.stack(np.broadcast_arrays(*el), axis=-1)
+    r, v = equinoctial_state(y, MU)
+    r2, v2 = equinoctial_to_cartesian(*y.T, mu=MU)
+    np.testing.assert_allclose(r, r2, atol=1e-6)
+    np.testing.assert_allclose(v, v2, atol=1e-9)
+
+
+def test_zonal_field_is_gradient_of_potential():
+    """ZonalField(6) equals −∇ of Σ μ J_n Rⁿ/rⁿ⁺¹ P_n(z/r) (scipy Legendre, central
+    differences with 1 m steps), to 1e-7 relative, about a tilted axis."""
+    axis = np.array([0.1, -0.2, 1.0]) / np.linalg.norm([0.1, -0.2, 1.0])
+    field = ZonalField(6, axis)
+    j = {2: c.J2, 3: c.J3, 4: c.J4, 5: c.J5, 6: c.J6}
+
+    def potential(r):
+        rn = np.linalg.norm(r, axis=-1)
+        s = r @ axis / rn
+        return sum(MU * j[n] * c.EGM96_R**n / rn ** (n + 1) * eval_legendre(n, s) for n in j)
+
+    rng = np.random.default_rng(3)
+    r = rng.normal(size=(20, 3))
+    r *= (6.8e6 + 2e6 * rng.random(20))[:, None] / np.linalg.norm(r, axis=1)[:, None]
+    h = 1.0
+    grad = np.stack([(potential(r + h * ei) - potential(r - h * ei)) / (2 * h) for ei in np.eye(3)], -1)
+    acc = field.acceleration(r)
+    np.testing.assert_allclose(acc, -grad, rtol=0, atol=1e-7 * np.abs(acc).max())
+
+
+def test_third_body_battin_form_equals_direct_formula():
+    """Battin's f(q) form equals μ[(s − r)/|s − r|³ − s/|s|³] to 1e-9 relative."""
+    s = np.array([1.2e11, -8.0e10, 3.0e10])
+    body = ThirdBody(c.MU_SUN, lambda jd: s)
+    r = np.array([[7.0e6, 1.0e5, -2.0e5], [-3.0e6, 6.0e6, 1.0e6]])
+    d = s - r
+    direct = c.MU_SUN * (d / np.linalg.norm(d, axis=1)[:, None] ** 3 - s / np.linalg.norm(s) ** 3)
+    np.testing.assert_allclose(body.acceleration(r, None, 2451545.0), direct, rtol=1e-9)
+
+
+# --- zonal propagation -----------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def orsted():
+    """DSST (J2–J6 about the GCRF pole) from the Ørsted TLE and its DOP853 reference."""
+    tle = TLE.from_lines(*ORSTED)
+    prop = DSSTPropagator.from_tle(tle, zonal_degree=6, zonal_axis="gcrf")
+    r0, v0 = prop.propagate(0.0)
+    field = ZonalField(6, GCRF_POLE)
+    ref = _reference(r0, v0, np.array([0.0, 3 * 86400.0]), lambda r, t: field.acceleration(r))
+    return tle, prop, ref
+
+
+def test_from_tle_reproduces_sgp4_state_at_epoch(orsted):
+    """Mean elements from the fixed-point inverse map back onto the SGP4 state (< 1 mm)."""
+    from sgp4.api import Satrec
+
+    from environment.frames import teme_to_gcrf
+
+    tle, prop, _ = orsted
+    sat = Satrec.twoline2rv(*ORSTED)
+    _, r_km, v_kms = sat.sgp4_tsince(0.0)
+    r, v = teme_to_gcrf(np.array(r_km) * 1e3, np.array(v_kms) * 1e3, tle.epoch.jd_utc(0.0))
+    r_d, v_d = prop.propagate(0.0)
+    assert np.linalg.norm(r_d - r) < 1e-3
+    assert np.linalg.norm(v_d - v) < 1e-6
+
+
+def test_orsted_one_day_within_300_m_of_numerical_reference(orsted):
+    """Osculating DSST (J2–J6, 12 h RK4 steps, first-order zonal short-periodics) stays
+    within 300 m of DOP853 with the same zonal field over one day (measured: 248 m max,
+    mostly the along-track drift of the neglected J2² terms; Orekit's DSST ~250 m)."""
+    _, prop, ref = orsted
+    t = np.arange(0.0, 86400.0 + 1.0, 60.0)
+    r, _ = prop.propagate(t)
+    err = np.linalg.norm(r - ref(t)[:3].T, axis=1)
+    assert err.max() < 300.0
+    # the short-periodic terms matter: mean elements alone are kilometres off
+    r_mean, _ = equinoctial_state(prop.mean_elements(t), MU)
+    assert np.linalg.norm(r_mean - ref(t)[:3].T, axis=1).max() > 2e3
+
+
+def test_negative_unsorted_times_and_dop853_agree(orsted):
+    """Backward and unsorted times: within 300 m of the reference integrated backwards;
+    the DOP853 mean-element integrator agrees with RK4 to 1 m."""
+    tle, prop, _ = orsted
+    r0, v0 = prop.propagate(0.0)
+    field = ZonalField(6, GCRF_POLE)
+    t = np.array([-43200.0, 3600.0, -600.0, -20000.0])
+    back = _reference(r0, v0, np.array([0.0, -43200.0]), lambda r, tt: field.acceleration(r))
+    r, _ = prop.propagate(t)
+    sel = t < 0
+    assert np.linalg.norm(r[sel] - back(t[sel])[:3].T, axis=1).max() < 300.0
+    dop = DSSTPropagator.from_tle(tle, zonal_degree=6, zonal_axis="gcrf", integrator="dop853")
+    r2, _ = dop.propagate(t)
+    assert np.linalg.norm(r2 - r, axis=1).max() < 1.0
+
+
+def _orbit_average(times, states_fn, period, n=200):
+    """Elements (a, h, k, p, q) averaged over one period centred on each time."""
+    out = []
+    for tk in times:
+        tt = tk + period * (np.arange(n) / n - 0.5)
+        r, v = states_fn(tt)
+        el = np.array(cartesian_to_equinoctial(r, v, MU))
+        out.append(el[:5].mean(axis=1))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("days", [2, pytest.param(30, marks=pytest.mark.slow)])
+def test_mean_elements_follow_numerical_reference(days):
+    """Orbit-averaged a, (h, k) and node of DSST follow the orbit-averaged DOP853 reference
+    (J2–J6, Ørsted) over ``days``.
+
+    Tolerances (first-order theory): |Δa| < 15 m (measured 11.5 m, constant: the J2² a
+    offset the first-order osculating → mean map leaves), |Δ(h, k)| < 1e-5 (measured 7e-6
+    at 30 days), |Δ node| < 1.5e-5 rad per day (measured 1.1e-5 rad/day: the neglected
+    second-order J2² nodal rate, ~6e-4 of the 0.99 deg/day sun-synchronous drift).
+    """
+    tle = TLE.from_lines(*ORSTED)
+    prop = DSSTPropagator.from_tle(tle, zonal_degree=6, zonal_axis="gcrf")
+    r0, v0 = prop.propagate(0.0)
+    field = ZonalField(6, GCRF_POLE)
+    t_end = days * 86400.0
+    ref = _reference(r0, v0, np.array([0.0, t_end]), lambda r, t: field.acceleration(r))
+    period = 2 * np.pi / tle.mean_motion
+    times = np.linspace(period, t_end - period, 5)
+    avg_ref = _orbit_average(times, lambda tt: (ref(tt)[:3].T, ref(tt)[3:].T), period)
+    avg_dsst = _orbit_average(times, prop.propagate, period)
+    assert np.abs(avg_dsst[:, 0] - avg_ref[:, 0]).max() < 15.0
+    assert np.abs(avg_dsst[:, 1:3] - avg_ref[:, 1:3]).max() < 1e-5
+    node = lambda x: np.arctan2(x[:, 3], x[:, 4])  # noqa: E731
+    assert np.all(np.abs(node(avg_dsst) - node(avg_ref)) < 1.5e-5 * (1.0 + times / 86400.0))
+    # and the node has really moved (sun-synchronous: ~0.986 deg/day)
+    assert np.abs(node(avg_ref)[-1] - node(avg_ref)[0]) > np.radians(0.9) * (times[-1] - times[0]) / 86400
+
+
+# --- drag ------------------------------------------------------------------------------------
+class _Exponential:
+    """Test atmosphere ρ = ρ0 exp(−(|r| − r0)/H) (non-rotating frame handled by Drag)."""
+
+    def __init__(self, rho0, r0, scale_height):
+        self.rho0, self.r0, self.h = rho0, r0, scale_height
+
+    def density(self, r, jd_utc):
+        return self.rho0 * np.exp(-(np.linalg.norm(r, axis=-1) - self.r0) / self.h)
+
+
+def test_drag_circular_decay_rate_equals_analytic():
+    """Circular orbit, constant density, non-rotating atmosphere:
+    mean da/dt = −ρ C_d (A/m) sqrt(μ a) to 1e-9 relative; e and i stay zero-rate."""
+    a, rho, bc = 6.878e6, 3e-12, 0.02
+    drag = Drag(_Exponential(rho, 0.0, np.inf), bc, rotation_rate=0.0)
+    y0 = np.array([a, 0.0, 0.0, 0.3, 0.1, 0.5])
+    prop = DSSTPropagator(y0, "2024-01-01T00:00:00Z", zonal_degree=0, drag=drag)
+    rates = prop.model.mean_rates(y0, 0.0)
+    expected = -rho * bc * np.sqrt(MU * a)
+    assert rates[0] == pytest.approx(expected, rel=1e-9)
+    np.testing.assert_allclose(rates[1:5], 0.0, atol=1e-20)
+
+
+def test_drag_eccentric_exponential_atmosphere_equals_king_hele_integral():
+    """e = 0.05 in an exponential atmosphere (H = 50 km): the mean da/dt equals
+    −(C_d A/m) sqrt(μ a) ρ_p e^{−c} (1/2π)∫ e^{c cos E} (1 + e cos E)^{3/2} (1 − e cos E)^{−1/2} dE,
+    c = a e / H (King-Hele 1964, eq. 4.5 before expansion), by scipy quad, to 1e-8 relative."""
+    a, e, h_scale, rho_p, bc = 7.0e6, 0.05, 50e3, 2e-11, 0.01
+    rp = a * (1 - e)
+    drag = Drag(_Exponential(rho_p, rp, h_scale), bc, rotation_rate=0.0)
+    y0 = np.array([a, e * np.sin(1.0), e * np.cos(1.0), 0.2, 0.1, 0.0])
+    prop = DSSTPropagator(y0, "2024-01-01T00:00:00Z", zonal_degree=0, drag=drag, n_average=64)
+    rate = prop.model.mean_rates(y0, 0.0)[0]
+    cc = a * e / h_scale
+    integral, _ = quad(lambda x: np.exp(cc * (np.cos(x) - 1)) * (1 + e * np.cos(x)) ** 1.5
+                       / np.sqrt(1 - e * np.cos(x)), 0, 2 * np.pi, epsabs=0, epsrel=1e-13)
+    expected = -bc * np.sqrt(MU * a) * rho_p * integral / (2 * np.pi)
+    assert rate == pytest.approx(expected, rel=1e-8)
+
+
+def test_decay_raises_decay_error_naming_the_time():
+    """A 200 km orbit with heavy drag: DecayError when the mean perigee falls below 150 km,
+    with .time inside the span and named in the message."""
+    drag = Drag(_Exponential(2.5e-10, c.R_EARTH + 200e3, 40e3), 0.05)
+    y0 = np.array([c.R_EARTH + 200e3, 0.0, 0.0, 0.0, 0.5, 0.0])
+    prop = DSSTPropagator(y0, "2024-01-01T00:00:00Z", zonal_degree=2, drag=drag, step=3600.0,
+                          min_altitude=150e3)
+    with pytest.raises(DecayError, match=r"t=\d") as info:
+        prop.propagate(np.linspace(0, 30 * 86400.0, 10))
+    assert 0.0 < info.value.time < 30 * 86400.0
+    assert f"t={info.value.time:.1f}" in str(info.value)
+
+
+# --- third body -------------------------------------------------------------------------------
+def _test_moon(jd):
+    """A Moon on a circular orbit of 384 400 km inclined 28 deg, period 27.32 days."""
+    ang = 2 * np.pi * (np.asarray(jd) - 2460310.5) / 27.321661
+    inc = np.radians(28.0)
+    x, y = np.cos(ang), np.sin(ang)
+    return 3.844e8 * np.stack([x, y * np.cos(inc), y * np.sin(inc)], axis=-1)
+
+
+def test_third_body_averaging_follows_numerical_reference():
+    """Point-mass Earth + test Moon, 5 days from a 7000 km orbit: DSST osculating position
+    within 5 m of DOP853 (measured 1.1 m), while ignoring the Moon is off by > 100 m
+    (measured 160 m)."""
+    epoch = "2024-01-01T00:00:00Z"
+    moon = ThirdBody(c.MU_MOON, _test_moon, "test Moon")
+    y0 = np.array([7.0e6, 0.001, 0.002, 0.3, 0.2, 0.0])
+    prop = DSSTPropagator(y0, epoch, zonal_degree=0, third_bodies=[moon], step=21600.0)
+    r0, v0 = prop.propagate(0.0)
+    jd0 = prop.epoch.jd_utc(0.0)
+    t = np.linspace(0, 5 * 86400.0, 400)
+    ref = _reference(r0, v0, t, lambda r, tt: moon.acceleration(r, None, jd0 + tt / 86400.0))
+    err = np.linalg.norm(prop.propagate(t)[0] - ref(t)[:3].T, axis=1).max()
+    kepler = DSSTPropagator(y0, epoch, zonal_degree=0)
+    err_kepler = np.linalg.norm(kepler.propagate(t)[0] - ref(t)[:3].T, axis=1).max()
+    assert err < 5.0
+    assert err_kepler > 100.0
+
+
+# --- bad input ----------------------------------------------------------------------------------
+def test_bad_input():
+    epoch = "2024-01-01T00:00:00Z"
+    with pytest.raises(ValueError, match="e=1.2"):
+        DSSTPropagator([7e6, 1.2, 0.0, 0.0, 0.0, 0.0], epoch)
+    with pytest.raises(ValueError, match="a=-7"):
+        DSSTPropagator([-7e6, 0.0, 0.0, 0.0, 0.0, 0.0], epoch)
+    with pytest.raises(ValueError, match=">= 1"):
+        DSSTPropagator.from_state([7e6, 0, 0], [0, 12e3, 0], epoch)
+    with pytest.raises(ValueError, match="zonal_degree=7"):
+        DSSTPropagator([7e6, 0, 0, 0, 0, 0], epoch, zonal_degree=7)
+    with pytest.raises(ValueError, match="integrator='euler'"):
+        DSSTPropagator([7e6, 0, 0, 0, 0, 0], epoch, integrator="euler")
+    with pytest.raises(ValueError, match="finite"):
+        DSSTPropagator([7e6, 0, 0, 0, 0, 0], epoch).propagate([0.0, np.nan])
+    with pytest.raises(ValueError, match="cd_area_over_mass"):
+        Drag(_Exponential(1e-12, 0, 1e4), -1.0)
