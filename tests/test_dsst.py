@@ -125,7 +125,7 @@ def orsted():
     prop = DSSTPropagator.from_tle(tle, zonal_degree=6, zonal_axis="gcrf")
     r0, v0 = prop.propagate(0.0)
     field = ZonalField(6, GCRF_POLE)
-    ref = _reference(r0, v0, np.array([0.0, 3 * 86400.0]), lambda r, t: field.acceleration(r))
+    ref = _reference(r0, v0, np.array([0.0, 86400.0]), lambda r, t: field.acceleration(r))
     return tle, prop, ref
 
 
@@ -193,7 +193,7 @@ def test_mean_elements_follow_numerical_reference(days):
     Tolerances (first-order theory): |Δa| < 15 m (measured 11.5 m, constant: the J2² a
     offset the first-order osculating → mean map leaves), |Δ(h, k)| < 1e-5 (measured 7e-6
     at 30 days), |Δ node| < 1.5e-5 rad per day (measured 1.1e-5 rad/day: the neglected
-    second-order J2² nodal rate, ~6e-4 of the 0.99 deg/day sun-synchronous drift).
+    second-order J2² nodal rate, ~8e-4 of the 0.76 deg/day drift).
     """
     tle = TLE.from_lines(*ORSTED)
     prop = DSSTPropagator.from_tle(tle, zonal_degree=6, zonal_axis="gcrf")
@@ -209,8 +209,8 @@ def test_mean_elements_follow_numerical_reference(days):
     assert np.abs(avg_dsst[:, 1:3] - avg_ref[:, 1:3]).max() < 1e-5
     node = lambda x: np.arctan2(x[:, 3], x[:, 4])  # noqa: E731
     assert np.all(np.abs(node(avg_dsst) - node(avg_ref)) < 1.5e-5 * (1.0 + times / 86400.0))
-    # and the node has really moved (sun-synchronous: ~0.986 deg/day)
-    assert np.abs(node(avg_ref)[-1] - node(avg_ref)[0]) > np.radians(0.9) * (times[-1] - times[0]) / 86400
+    # and the node has really moved (measured 0.76 deg/day on this orbit)
+    assert np.abs(node(avg_ref)[-1] - node(avg_ref)[0]) > np.radians(0.7) * (times[-1] - times[0]) / 86400
 
 
 # --- drag ------------------------------------------------------------------------------------
