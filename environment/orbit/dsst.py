@@ -78,7 +78,7 @@ class DSSTPropagator(Propagator):
         Fixed-step RK4 with ``step`` (s) and Hermite interpolation, or scipy's adaptive DOP853
         (``rtol``, ``atol``; ``step`` is then the largest step) with its dense output.
     step : float
-        Integration step, s (default half a day).
+        Integration step, s (default one day).
     rtol, atol : float
         DOP853 tolerances (``atol`` on the elements scaled by (a, 1, 1, 1, 1, 1)).
     min_altitude : float
@@ -101,7 +101,7 @@ class DSSTPropagator(Propagator):
 
     def __init__(self, mean_elements, epoch, *, zonal_degree: int = 6, zonal_axis="itrf",
                  drag: Drag | None = None, third_bodies=(), integrator: str = "rk4",
-                 step: float = 43200.0, rtol: float = 1e-11, atol: float = 1e-13,
+                 step: float = 86400.0, rtol: float = 1e-11, atol: float = 1e-13,
                  min_altitude: float = 100e3, n_average: int = 48, n_short_periodic: int = 32,
                  mu: float = c.EGM96_GM, eop: EarthOrientation | None = None):
         super().__init__(epoch, eop)

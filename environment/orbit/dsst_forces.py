@@ -73,7 +73,7 @@ class ZonalField:
     def acceleration(self, r, v=None, jd_utc=None) -> np.ndarray:
         """Zonal perturbing acceleration (m/s², GCRF) at positions ``r`` (m, GCRF)."""
         r = np.asarray(r, dtype=float)
-        rn = np.linalg.norm(r, axis=-1)
+        rn = np.sqrt(r[..., 0] ** 2 + r[..., 1] ** 2 + r[..., 2] ** 2)
         rhat = r / rn[..., None]
         s = rhat @ self.axis
         p_prev, p_cur = np.ones_like(s), s  # P_0, P_1

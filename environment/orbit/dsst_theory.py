@@ -45,7 +45,12 @@ import numpy as np
 
 from environment.orbit.base import DecayError
 from environment.orbit.dsst_forces import ZonalField
-from environment.orbit.equinoctial import eccentric_longitude, equinoctial_state, gauss_rates
+from environment.orbit.equinoctial import (
+    eccentric_longitude,
+    equinoctial_state,
+    frame_vectors,
+    gauss_rates,
+)
 from environment.time import Epoch
 
 __all__ = ["DSSTModel"]
@@ -119,10 +124,11 @@ class DSSTModel:
         lam_nodes = big_f + h[..., None] * cf - k[..., None] * sf
         el = np.repeat(y[..., None, :], big_f.shape[-1], axis=-2)
         el[..., 5] = lam_nodes
-        r, v = equinoctial_state(el, self.mu, big_f)
+        frame = tuple(x[..., None, :] for x in frame_vectors(y[..., 3], y[..., 4]))
+        r, v = equinoctial_state(el, self.mu, big_f, frame)
         dt = (np.remainder(lam_nodes - y[..., 5:6] + np.pi, TWO_PI) - np.pi) / n[..., None]
         acc = self._accelerations(r, v, t[..., None] + dt, t)
-        rates = gauss_rates(el, r, v, acc, self.mu)
+        rates = gauss_rates(el, r, v, acc, self.mu, frame)
         weight = (1.0 - k[..., None] * cf - h[..., None] * sf) / big_f.shape[-1]
         mean = np.einsum("...m,...mj->...j", weight, rates)
         mean[..., 5] += n
@@ -155,11 +161,12 @@ class DSSTModel:
         el = np.repeat(y[..., None, :], m, axis=-2)
         el[..., 5] = y[..., 5:6] + self._sp_offsets
         big_f = eccentric_longitude(el[..., 5], h[..., None], k[..., None])
-        r, v = equinoctial_state(el, self.mu, big_f)
+        frame = tuple(x[..., None, :] for x in frame_vectors(y[..., 3], y[..., 4]))
+        r, v = equinoctial_state(el, self.mu, big_f, frame)
         acc = self._third_body_acceleration(r, t)
         if self.zonal is not None:
             acc += self.zonal.acceleration(r)
-        rates = gauss_rates(el, r, v, acc, self.mu)
+        rates = gauss_rates(el, r, v, acc, self.mu, frame)
         coef = np.fft.rfft(rates, axis=-2)[..., 1 : m // 2, :] / m  # harmonics j = 1 … m/2 − 1
         j = np.arange(1, m // 2)[:, None]
         ij = 1j * j

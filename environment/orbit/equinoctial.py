@@ -88,7 +88,7 @@ def _in_plane(el: np.ndarray, big_f: np.ndarray, mu: float):
     return x, y, xd, yd
 
 
-def equinoctial_state(el, mu: float, big_f=None) -> tuple[np.ndarray, np.ndarray]:
+def equinoctial_state(el, mu: float, big_f=None, frame=None) -> tuple[np.ndarray, np.ndarray]:
     """Position and velocity (m, m/s; the elements' inertial frame) from equinoctial elements.
 
     Parameters
@@ -100,6 +100,8 @@ def equinoctial_state(el, mu: float, big_f=None) -> tuple[np.ndarray, np.ndarray
     big_f : array_like, optional
         The eccentric longitude (rad) if already known (it must match ``lam``); otherwise it
         is solved for.
+    frame : tuple of numpy.ndarray, optional
+        ``frame_vectors(p, q)`` if already computed (broadcastable to the output).
 
     Returns
     -------
@@ -109,17 +111,23 @@ def equinoctial_state(el, mu: float, big_f=None) -> tuple[np.ndarray, np.ndarray
     if big_f is None:
         big_f = eccentric_longitude(el[..., 5], el[..., 1], el[..., 2])
     x, y, xd, yd = _in_plane(el, big_f, mu)
-    f, g, _ = frame_vectors(el[..., 3], el[..., 4])
+    f, g, _ = frame_vectors(el[..., 3], el[..., 4]) if frame is None else frame
     r = x[..., None] * f + y[..., None] * g
     v = xd[..., None] * f + yd[..., None] * g
     return r, v
 
 
 def _dot(x, y):
-    return np.einsum("...i,...i->...", x, y)
+    return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1] + x[..., 2] * y[..., 2]
 
 
-def gauss_rates(el, r, v, accel, mu: float) -> np.ndarray:
+def _cross(x, y):
+    return np.stack([x[..., 1] * y[..., 2] - x[..., 2] * y[..., 1],
+                     x[..., 2] * y[..., 0] - x[..., 0] * y[..., 2],
+                     x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0]], axis=-1)
+
+
+def gauss_rates(el, r, v, accel, mu: float, frame=None) -> np.ndarray:
     """Rates of the osculating equinoctial elements caused by a perturbing acceleration.
 
     Parameters
@@ -132,6 +140,8 @@ def gauss_rates(el, r, v, accel, mu: float) -> np.ndarray:
         Perturbing acceleration (everything but the central ``mu / r²`` term), m/s².
     mu : float
         Central gravitational parameter, m³/s².
+    frame : tuple of numpy.ndarray, optional
+        ``frame_vectors(p, q)`` if already computed (broadcastable to ``r``).
 
     Returns
     -------
@@ -163,16 +173,16 @@ def gauss_rates(el, r, v, accel, mu: float) -> np.ndarray:
     rv = _dot(r, v)
     da = 2.0 * a * a * vd / mu
     de = (2.0 * vd[..., None] * r - rd[..., None] * v - rv[..., None] * d) / mu
-    hvec = np.cross(r, v)
+    hvec = _cross(r, v)
     hn = np.linalg.norm(hvec, axis=-1)
     w = hvec / hn[..., None]
-    dh_vec = np.cross(r, d)
+    dh_vec = _cross(r, d)
     dw = (dh_vec - w * _dot(w, dh_vec)[..., None]) / hn[..., None]
     c2 = 0.5 * (1.0 + p * p + q * q)
     dp = c2 * (dw[..., 0] - p * dw[..., 2])
     dq = c2 * (-dw[..., 1] - q * dw[..., 2])
     psi = (q * dp - p * dq) / c2
-    f, g, _ = frame_vectors(p, q)
+    f, g, _ = frame_vectors(p, q) if frame is None else frame
     de_g = _dot(de, g)
     de_f = _dot(de, f)
     x = _dot(r, f)
