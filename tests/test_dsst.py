@@ -118,41 +118,55 @@ def test_third_body_battin_form_equals_direct_formula():
 
 
 # --- zonal propagation -----------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def orsted():
-    """DSST (J2–J6 about the GCRF pole) from the Ørsted TLE and its DOP853 reference."""
-    tle = TLE.from_lines(*ORSTED)
-    prop = DSSTPropagator.from_tle(tle, zonal_degree=6, zonal_axis="gcrf")
-    r0, v0 = prop.propagate(0.0)
-    field = ZonalField(6, GCRF_POLE)
-    ref = _reference(r0, v0, np.array([0.0, 86400.0]), lambda r, t: field.acceleration(r))
-    return tle, prop, ref
-
-
-def test_from_tle_reproduces_sgp4_state_at_epoch(orsted):
-    """Mean elements from the fixed-point inverse map back onto the SGP4 state (< 1 mm)."""
+def _sgp4_state(tle):
+    """SGP4 state of the TLE at its epoch, GCRF (m, m/s)."""
     from sgp4.api import Satrec
 
     from environment.frames import teme_to_gcrf
 
-    tle, prop, _ = orsted
-    sat = Satrec.twoline2rv(*ORSTED)
-    _, r_km, v_kms = sat.sgp4_tsince(0.0)
-    r, v = teme_to_gcrf(np.array(r_km) * 1e3, np.array(v_kms) * 1e3, tle.epoch.jd_utc(0.0))
-    r_d, v_d = prop.propagate(0.0)
+    _, r_km, v_kms = Satrec.twoline2rv(tle.line1, tle.line2).sgp4_tsince(0.0)
+    return teme_to_gcrf(np.array(r_km) * 1e3, np.array(v_kms) * 1e3, tle.epoch.jd_utc(0.0))
+
+
+@pytest.fixture(scope="module")
+def orsted():
+    """DSST (J2–J6 about the GCRF pole) from the Ørsted TLE and a one-day DOP853 reference
+    from the same (SGP4, GCRF) initial state."""
+    tle = TLE.from_lines(*ORSTED)
+    r0, v0 = _sgp4_state(tle)
+    field = ZonalField(6, GCRF_POLE)
+    ref = _reference(r0, v0, np.array([0.0, 86400.0]), lambda r, t: field.acceleration(r))
+    return tle, ref
+
+
+def test_osculating_to_mean_inverse_reproduces_initial_state(orsted):
+    """First-order theory: the fixed-point inverse maps back onto the SGP4 state (< 1 mm).
+    Second order: the energy-integral mean a moves the epoch state by the J2² part of a
+    that the first-order short-periodic terms do not carry (< 20 m; measured 11.5 m)."""
+    tle, _ = orsted
+    r, v = _sgp4_state(tle)
+    first = DSSTPropagator.from_tle(tle, zonal_axis="gcrf", second_order=False)
+    r_d, v_d = first.propagate(0.0)
     assert np.linalg.norm(r_d - r) < 1e-3
     assert np.linalg.norm(v_d - v) < 1e-6
+    second = DSSTPropagator.from_tle(tle, zonal_axis="gcrf")
+    assert 1.0 < np.linalg.norm(second.propagate(0.0)[0] - r) < 20.0
 
 
-def test_orsted_one_day_within_300_m_of_numerical_reference(orsted):
-    """Osculating DSST (J2–J6, 12 h RK4 steps, first-order zonal short-periodics) stays
-    within 300 m of DOP853 with the same zonal field over one day (measured: 248 m max,
-    mostly the along-track drift of the neglected J2² terms; Orekit's DSST ~250 m)."""
-    _, prop, ref = orsted
+@pytest.mark.parametrize(("second_order", "tol"), [(True, 50.0), (False, 300.0)])
+def test_orsted_one_day_against_numerical_reference(orsted, second_order, tol):
+    """Osculating DSST (J2–J6, RK4 with one-day steps, zonal short-periodics) against DOP853
+    with the same zonal field over one day, 60 s samples.
+
+    First-order theory: within 300 m (measured 248 m, the along-track drift of the neglected
+    J2² secular terms; Orekit's first-order DSST reaches ~250 m here). With the second-order
+    secular rates and the energy mean a: within 50 m (measured 24 m, no drift)."""
+    tle, ref = orsted
+    prop = DSSTPropagator.from_tle(tle, zonal_degree=6, zonal_axis="gcrf", second_order=second_order)
     t = np.arange(0.0, 86400.0 + 1.0, 60.0)
     r, _ = prop.propagate(t)
     err = np.linalg.norm(r - ref(t)[:3].T, axis=1)
-    assert err.max() < 300.0
+    assert err.max() < tol
     # the short-periodic terms matter: mean elements alone are kilometres off
     r_mean, _ = equinoctial_state(prop.mean_elements(t), MU)
     assert np.linalg.norm(r_mean - ref(t)[:3].T, axis=1).max() > 2e3
@@ -161,8 +175,9 @@ def test_orsted_one_day_within_300_m_of_numerical_reference(orsted):
 def test_negative_unsorted_times_and_dop853_agree(orsted):
     """Backward and unsorted times: within 300 m of the reference integrated backwards;
     the DOP853 mean-element integrator agrees with RK4 to 1 m."""
-    tle, prop, _ = orsted
-    r0, v0 = prop.propagate(0.0)
+    tle, _ = orsted
+    prop = DSSTPropagator.from_tle(tle, zonal_degree=6, zonal_axis="gcrf")
+    r0, v0 = _sgp4_state(tle)
     field = ZonalField(6, GCRF_POLE)
     t = np.array([-43200.0, 3600.0, -600.0, -20000.0])
     back = _reference(r0, v0, np.array([0.0, -43200.0]), lambda r, tt: field.acceleration(r))
@@ -187,17 +202,17 @@ def _orbit_average(times, states_fn, period, n=200):
 
 @pytest.mark.parametrize("days", [2, pytest.param(30, marks=pytest.mark.slow)])
 def test_mean_elements_follow_numerical_reference(days):
-    """Orbit-averaged a, (h, k) and node of DSST follow the orbit-averaged DOP853 reference
-    (J2–J6, Ørsted) over ``days``.
+    """Orbit-averaged a, (h, k) and node of DSST (second-order secular rates) follow the
+    orbit-averaged DOP853 reference (J2–J6, Ørsted) over ``days``, and the osculating
+    position stays close.
 
-    Tolerances (first-order theory): |Δa| < 15 m (measured 11.5 m, constant: the J2² a
-    offset the first-order osculating → mean map leaves), |Δ(h, k)| < 1e-5 (measured 7e-6
-    at 30 days), |Δ node| < 1.5e-5 rad per day (measured 1.1e-5 rad/day: the neglected
-    second-order J2² nodal rate, ~8e-4 of the 0.76 deg/day drift).
+    Tolerances: |Δa| < 0.5 m (measured 0.04 m over 30 days), |Δ(h, k)| < 3e-6 (measured
+    1.4e-6), |Δ node| < 1e-6 + 2e-7 rad/day (measured 2.8e-6 rad at 30 days), position
+    < 150 m (measured 58 m at 30 days; the first-order theory is 6.6 km off by then).
     """
     tle = TLE.from_lines(*ORSTED)
     prop = DSSTPropagator.from_tle(tle, zonal_degree=6, zonal_axis="gcrf")
-    r0, v0 = prop.propagate(0.0)
+    r0, v0 = _sgp4_state(tle)
     field = ZonalField(6, GCRF_POLE)
     t_end = days * 86400.0
     ref = _reference(r0, v0, np.array([0.0, t_end]), lambda r, t: field.acceleration(r))
@@ -205,10 +220,12 @@ def test_mean_elements_follow_numerical_reference(days):
     times = np.linspace(period, t_end - period, 5)
     avg_ref = _orbit_average(times, lambda tt: (ref(tt)[:3].T, ref(tt)[3:].T), period)
     avg_dsst = _orbit_average(times, prop.propagate, period)
-    assert np.abs(avg_dsst[:, 0] - avg_ref[:, 0]).max() < 15.0
-    assert np.abs(avg_dsst[:, 1:3] - avg_ref[:, 1:3]).max() < 1e-5
+    assert np.abs(avg_dsst[:, 0] - avg_ref[:, 0]).max() < 0.5
+    assert np.abs(avg_dsst[:, 1:3] - avg_ref[:, 1:3]).max() < 3e-6
     node = lambda x: np.arctan2(x[:, 3], x[:, 4])  # noqa: E731
-    assert np.all(np.abs(node(avg_dsst) - node(avg_ref)) < 1.5e-5 * (1.0 + times / 86400.0))
+    assert np.all(np.abs(node(avg_dsst) - node(avg_ref)) < 1e-6 + 2e-7 * times / 86400.0)
+    t = np.linspace(0.0, t_end, 500)
+    assert np.linalg.norm(prop.propagate(t)[0] - ref(t)[:3].T, axis=1).max() < 150.0
     # and the node has really moved (measured 0.76 deg/day on this orbit)
     assert np.abs(node(avg_ref)[-1] - node(avg_ref)[0]) > np.radians(0.7) * (times[-1] - times[0]) / 86400
 

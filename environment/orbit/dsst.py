@@ -84,6 +84,11 @@ class DSSTPropagator(Propagator):
     min_altitude : float
         Lowest mean perigee altitude above the equatorial radius, m; below it the
         propagation stops with :class:`DecayError` naming the time.
+    second_order : bool
+        Add the second-order (J2²) secular rates of the zonal field
+        (:meth:`DSSTModel.second_order_rates`; with RK4 evaluated once per step) and, in
+        :meth:`from_state`, take the mean a from the energy integral. Off: the plain
+        first-order theory (about 250 m after one day on the Ørsted orbit).
     n_average, n_short_periodic : int
         Quadrature nodes of the averaging and samples of the short-periodic series.
     mu : float
@@ -102,7 +107,8 @@ class DSSTPropagator(Propagator):
     def __init__(self, mean_elements, epoch, *, zonal_degree: int = 6, zonal_axis="itrf",
                  drag: Drag | None = None, third_bodies=(), integrator: str = "rk4",
                  step: float = 86400.0, rtol: float = 1e-11, atol: float = 1e-13,
-                 min_altitude: float = 100e3, n_average: int = 48, n_short_periodic: int = 32,
+                 min_altitude: float = 100e3, second_order: bool = True,
+                 n_average: int = 48, n_short_periodic: int = 32,
                  mu: float = c.EGM96_GM, eop: EarthOrientation | None = None):
         super().__init__(epoch, eop)
         y0 = np.asarray(mean_elements, dtype=float)
@@ -132,6 +138,7 @@ class DSSTPropagator(Propagator):
         self.rtol = float(rtol)
         self.atol = float(atol)
         self.min_altitude = float(min_altitude)
+        self.second_order = bool(second_order)
 
     def _axis(self, spec) -> np.ndarray:
         if isinstance(spec, str):
@@ -159,7 +166,10 @@ class DSSTPropagator(Propagator):
         mu = options.get("mu", c.EGM96_GM)
         y_osc = np.array(cartesian_to_equinoctial(r, v, mu), dtype=float)
         prop = cls(y_osc, epoch, **options)
-        prop.mean0 = prop.model.osculating_to_mean(y_osc, 0.0)
+        mean0 = prop.model.osculating_to_mean(y_osc, 0.0)
+        if prop.second_order:
+            mean0[0] = prop.model.energy_mean_a(mean0, r, v)
+        prop.mean0 = mean0
         _check_elements(prop.mean0)
         return prop
 
@@ -183,7 +193,11 @@ class DSSTPropagator(Propagator):
 
     # --- mean elements -------------------------------------------------------------------
     def _rates(self, t, y):
-        return self.model.mean_rates(y, t)
+        """Mean rates; with ``second_order``, the J2² secular rates included."""
+        rates = self.model.mean_rates(y, t)
+        if self.second_order:
+            rates = rates + self.model.second_order_rates(y)
+        return rates
 
     def _perigee_altitude(self, y) -> np.ndarray:
         e = np.hypot(y[..., 1], y[..., 2])
@@ -211,11 +225,13 @@ class DSSTPropagator(Propagator):
             for i in range(n):
                 h = ts[i + 1] - ts[i]
                 t, y = ts[i], ys[i]
-                k1 = self._rates(t, y)
+                # the second-order rates (a J2² correction) are held over the step
+                s2 = self.model.second_order_rates(y) if self.second_order else 0.0
+                k1 = self.model.mean_rates(y, t) + s2
                 ds[i] = k1
-                k2 = self._rates(t + 0.5 * h, y + 0.5 * h * k1)
-                k3 = self._rates(t + 0.5 * h, y + 0.5 * h * k2)
-                k4 = self._rates(t + h, y + h * k3)
+                k2 = self.model.mean_rates(y + 0.5 * h * k1, t + 0.5 * h) + s2
+                k3 = self.model.mean_rates(y + 0.5 * h * k2, t + 0.5 * h) + s2
+                k4 = self.model.mean_rates(y + h * k3, t + h) + s2
                 ys[i + 1] = y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
                 if not self._perigee_altitude(ys[i + 1]) > self.min_altitude:
                     self._decay(t, y, ts[i + 1], ys[i + 1])

@@ -70,6 +70,21 @@ class ZonalField:
         self.mu = float(mu)
         self.radius = float(radius)
 
+    def potential(self, r) -> np.ndarray:
+        """Perturbing potential R = −Σ mu J_n Rₑⁿ / rⁿ⁺¹ P_n(s) (m²/s², a = ∇R) at ``r`` (m)."""
+        r = np.asarray(r, dtype=float)
+        rn = np.sqrt(r[..., 0] ** 2 + r[..., 1] ** 2 + r[..., 2] ** 2)
+        s = (r @ self.axis) / rn
+        p_prev, p_cur = np.ones_like(s), s
+        ratio = self.radius / rn
+        scale = self.mu / rn * ratio
+        total = np.zeros_like(s)
+        for n in range(1, self.degree):
+            p_prev, p_cur = p_cur, ((2 * n + 1) * s * p_cur - n * p_prev) / (n + 1)
+            scale = scale * ratio
+            total -= _J[n + 1] * scale * p_cur
+        return total
+
     def acceleration(self, r, v=None, jd_utc=None) -> np.ndarray:
         """Zonal perturbing acceleration (m/s², GCRF) at positions ``r`` (m, GCRF)."""
         r = np.asarray(r, dtype=float)

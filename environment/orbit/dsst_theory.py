@@ -144,6 +144,32 @@ class DSSTModel:
                 acc += body.acceleration(r, None, jd, body_position=s)
         return acc
 
+    def _sample(self, y, t, zonal_only: bool):
+        """Elements at mean longitudes λ̄ + 2πm/M and the conservative Gauss rates there."""
+        m = self._sp_offsets.size
+        el = np.repeat(y[..., None, :], m, axis=-2)
+        el[..., 5] = y[..., 5:6] + self._sp_offsets
+        return el, self._conservative_rates(el, t, zonal_only)
+
+    def _conservative_rates(self, el, t, zonal_only: bool) -> np.ndarray:
+        """Gauss rates (…, M, 6) of the zonal field (and third bodies) at elements (…, M, 6)."""
+        big_f = eccentric_longitude(el[..., 5], el[..., 1], el[..., 2])
+        r, v = equinoctial_state(el, self.mu, big_f)
+        acc = np.zeros_like(r) if zonal_only else self._third_body_acceleration(r, t)
+        if self.zonal is not None:
+            acc += self.zonal.acceleration(r)
+        return gauss_rates(el, r, v, acc, self.mu)
+
+    def _eta_coefficients(self, rates, a) -> np.ndarray:
+        """Fourier coefficients (…, J, 6) of η in e^{ij(λ − λ̄)}, j = 1 … M/2 − 1, from the
+        sampled rates (…, M, 6); η = 2 Re Σ_j coef_j e^{ij(λ − λ̄)}."""
+        m = self._sp_offsets.size
+        n = np.sqrt(self.mu / a**3)
+        coef = np.fft.rfft(rates, axis=-2)[..., 1 : m // 2, :] / m
+        ij = 1j * np.arange(1, m // 2)
+        coef[..., 5] -= 1.5 / a[..., None] * coef[..., 0] / ij
+        return coef / (ij[:, None] * n[..., None, None])
+
     def short_periodic(self, y, t) -> np.ndarray:
         """First-order short-periodic variation η (…, 6) of the conservative perturbations
         (zonal field and third bodies): osculating = mean + η.
@@ -155,23 +181,57 @@ class DSSTModel:
         if self.zonal is None and not self.third_bodies:
             return np.zeros_like(y)
         t = np.broadcast_to(np.asarray(t, dtype=float), y.shape[:-1])
-        m = self._sp_offsets.size
-        a, h, k = y[..., 0], y[..., 1], y[..., 2]
-        n = np.sqrt(self.mu / a**3)
-        el = np.repeat(y[..., None, :], m, axis=-2)
-        el[..., 5] = y[..., 5:6] + self._sp_offsets
-        big_f = eccentric_longitude(el[..., 5], h[..., None], k[..., None])
-        frame = tuple(x[..., None, :] for x in frame_vectors(y[..., 3], y[..., 4]))
-        r, v = equinoctial_state(el, self.mu, big_f, frame)
-        acc = self._third_body_acceleration(r, t)
-        if self.zonal is not None:
-            acc += self.zonal.acceleration(r)
-        rates = gauss_rates(el, r, v, acc, self.mu, frame)
-        coef = np.fft.rfft(rates, axis=-2)[..., 1 : m // 2, :] / m  # harmonics j = 1 … m/2 − 1
-        j = np.arange(1, m // 2)[:, None]
-        ij = 1j * j
-        coef[..., 5] -= 1.5 / a[..., None] * coef[..., 0] / ij[..., 0]
-        return 2.0 * np.real(coef / (ij * n[..., None, None])).sum(axis=-2)
+        _, rates = self._sample(y, t, zonal_only=False)
+        return 2.0 * np.real(self._eta_coefficients(rates, y[..., 0])).sum(axis=-2)
+
+    def _zonal_eta_at_samples(self, y):
+        """Zonal η (…, M, 6) at the sample longitudes, the samples and their rates."""
+        el, rates = self._sample(y, None, zonal_only=True)
+        coef = self._eta_coefficients(rates, y[..., 0])
+        j = np.arange(1, self._sp_offsets.size // 2)
+        phase = np.exp(1j * np.outer(self._sp_offsets, j))  # (M, J)
+        eta = 2.0 * np.real(np.einsum("mj,...jk->...mk", phase, coef))
+        return eta, el, rates
+
+    def second_order_rates(self, y) -> np.ndarray:
+        """Second-order (J2², J2·Jn) secular rates (…, 6) of the zonal field.
+
+        With the first-order η, the second-order averaged rates are
+        ⟨(∂G/∂y) η + (∂G/∂λ) η_λ⟩ for every element and, for λ, also ½ n''(a) ⟨η_a²⟩
+        (generalized method of averaging; McClain 1977 ch. 3, Danielson et al. 1995 §2.2 with
+        the second-order terms kept); they are formed here as the mean of G at the
+        osculating points y + η minus the mean of G at y, and ⟨n(a + η_a)⟩ − n(a). Zero
+        without a zonal field.
+        """
+        y = np.asarray(y, dtype=float)
+        if self.zonal is None:
+            return np.zeros_like(y)
+        eta, el, rates = self._zonal_eta_at_samples(y)
+        rates_osc = self._conservative_rates(el + eta, None, zonal_only=True)
+        out = (rates_osc - rates).mean(axis=-2)
+        a = y[..., 0]
+        out[..., 5] += np.sqrt(self.mu / (a[..., None] + eta[..., 0]) ** 3).mean(axis=-1) - np.sqrt(self.mu / a**3)
+        return out
+
+    def energy_mean_a(self, y_mean, r, v) -> np.ndarray:
+        """Second-order mean semi-major axis (m) from the energy of the state (r, v).
+
+        For the (static, axisymmetric) zonal field the energy E = v²/2 − mu/r − R(r) is a
+        constant and, averaged over the mean longitude, −(mu/2)⟨1/a_osc⟩ = E + ⟨R⟩ with
+        ⟨1/a_osc⟩ = 1/ā + ⟨η_a²⟩/ā³ (⟨η_a⟩ = 0 at first and second order). ⟨R⟩ and ⟨η_a²⟩
+        are taken on the first-order osculating orbit of ``y_mean``. This fixes the J2²
+        part of ā that the first-order inverse leaves (≈ 10 m in LEO, 1.5 km/day along-track).
+        """
+        y_mean = np.asarray(y_mean, dtype=float)
+        a = y_mean[..., 0]
+        if self.zonal is None:
+            return a
+        energy = 0.5 * np.sum(v * v, axis=-1) - self.mu / np.linalg.norm(r, axis=-1) - self.zonal.potential(r)
+        eta, el, _ = self._zonal_eta_at_samples(y_mean)
+        r_osc, _ = equinoctial_state(el + eta, self.mu)
+        mean_r = self.zonal.potential(r_osc).mean(axis=-1)
+        inv_a = -2.0 * (energy + mean_r) / self.mu - (eta[..., 0] ** 2).mean(axis=-1) / a**3
+        return 1.0 / inv_a
 
     def mean_to_osculating(self, y, t) -> np.ndarray:
         """Osculating elements (…, 6) of mean elements ``y`` (…, 6) at ``t`` (…) s."""
