@@ -210,7 +210,8 @@ class DSSTModel:
         rates_osc = self._conservative_rates(el + eta, None, zonal_only=True)
         out = (rates_osc - rates).mean(axis=-2)
         a = y[..., 0]
-        out[..., 5] += np.sqrt(self.mu / (a[..., None] + eta[..., 0]) ** 3).mean(axis=-1) - np.sqrt(self.mu / a**3)
+        n_osc = np.sqrt(self.mu / (a[..., None] + eta[..., 0]) ** 3)
+        out[..., 5] += n_osc.mean(axis=-1) - np.sqrt(self.mu / a**3)
         return out
 
     def energy_mean_a(self, y_mean, r, v) -> np.ndarray:
