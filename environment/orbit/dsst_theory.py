@@ -126,8 +126,11 @@ class DSSTModel:
         el[..., 5] = lam_nodes
         frame = tuple(x[..., None, :] for x in frame_vectors(y[..., 3], y[..., 4]))
         r, v = equinoctial_state(el, self.mu, big_f, frame)
-        dt = (np.remainder(lam_nodes - y[..., 5:6] + np.pi, TWO_PI) - np.pi) / n[..., None]
-        acc = self._accelerations(r, v, t[..., None] + dt, t)
+        t_nodes = None
+        if self.forces:  # node times: drag needs where the Earth and Sun are at each node
+            dlam = np.remainder(lam_nodes - y[..., 5:6] + np.pi, TWO_PI) - np.pi
+            t_nodes = t[..., None] + dlam / n[..., None]
+        acc = self._accelerations(r, v, t_nodes, t)
         rates = gauss_rates(el, r, v, acc, self.mu, frame)
         weight = (1.0 - k[..., None] * cf - h[..., None] * sf) / big_f.shape[-1]
         mean = np.einsum("...m,...mj->...j", weight, rates)
@@ -154,11 +157,12 @@ class DSSTModel:
     def _conservative_rates(self, el, t, zonal_only: bool) -> np.ndarray:
         """Gauss rates (…, M, 6) of the zonal field (and third bodies) at elements (…, M, 6)."""
         big_f = eccentric_longitude(el[..., 5], el[..., 1], el[..., 2])
-        r, v = equinoctial_state(el, self.mu, big_f)
+        frame = frame_vectors(el[..., 3], el[..., 4])
+        r, v = equinoctial_state(el, self.mu, big_f, frame)
         acc = np.zeros_like(r) if zonal_only else self._third_body_acceleration(r, t)
         if self.zonal is not None:
             acc += self.zonal.acceleration(r)
-        return gauss_rates(el, r, v, acc, self.mu)
+        return gauss_rates(el, r, v, acc, self.mu, frame)
 
     def _eta_coefficients(self, rates, a) -> np.ndarray:
         """Fourier coefficients (…, J, 6) of η in e^{ij(λ − λ̄)}, j = 1 … M/2 − 1, from the

@@ -121,12 +121,6 @@ def _dot(x, y):
     return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1] + x[..., 2] * y[..., 2]
 
 
-def _cross(x, y):
-    return np.stack([x[..., 1] * y[..., 2] - x[..., 2] * y[..., 1],
-                     x[..., 2] * y[..., 0] - x[..., 0] * y[..., 2],
-                     x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0]], axis=-1)
-
-
 def gauss_rates(el, r, v, accel, mu: float, frame=None) -> np.ndarray:
     """Rates of the osculating equinoctial elements caused by a perturbing acceleration.
 
@@ -151,10 +145,12 @@ def gauss_rates(el, r, v, accel, mu: float, frame=None) -> np.ndarray:
 
     Notes
     -----
-    a from the energy: da/dt = 2 a² (v·d) / mu. The eccentricity vector changes by
-    de/dt = [2 (v·d) r − (r·d) v − (r·v) d] / mu and the unit normal by the part of
-    r × d normal to w, divided by |H|; p, q follow from w = (2p, −2q, 1 − p² − q²)/C with
-    C = 1 + p² + q². The frame turns in its own plane at the rate ψ = 2 (q dp − p dq)/C, so
+    ``r`` and ``v`` must be the state of ``el`` (they are projected on its frame f, g, w:
+    r = X f + Y g, v = Ẋ f + Ẏ g). a from the energy: da/dt = 2 a² (v·d) / mu. The
+    eccentricity vector changes by de/dt = [2 (v·d) r − (r·d) v − (r·v) d] / mu and the unit
+    normal by the part of r × d normal to w over |H|, i.e. (d·w)(Y f − X g)/|H|; with
+    w = (2p, −2q, 1 − p² − q²)/C, C = 1 + p² + q², this gives dp = C Y (d·w)/(2|H|) and
+    dq = C X (d·w)/(2|H|). The frame turns in its own plane at the rate ψ = 2 (q dp − p dq)/C, so
     dh = e·g' + k ψ and dk = e·f' − h ψ (primes: rates of the vector e). At fixed position
     the true longitude L moves only with the frame (dL = ψ), and the mean longitude
     λ(L, h, k) of the Keplerian geometry gives dλ = Λ_h (e'·g) + Λ_k (e'·f) + ψ with
@@ -168,25 +164,22 @@ def gauss_rates(el, r, v, accel, mu: float, frame=None) -> np.ndarray:
     r = np.asarray(r, dtype=float)
     v = np.asarray(v, dtype=float)
     d = np.asarray(accel, dtype=float)
-    vd = _dot(v, d)
-    rd = _dot(r, d)
-    rv = _dot(r, v)
-    da = 2.0 * a * a * vd / mu
-    de = (2.0 * vd[..., None] * r - rd[..., None] * v - rv[..., None] * d) / mu
-    hvec = _cross(r, v)
-    hn = np.linalg.norm(hvec, axis=-1)
-    w = hvec / hn[..., None]
-    dh_vec = _cross(r, d)
-    dw = (dh_vec - w * _dot(w, dh_vec)[..., None]) / hn[..., None]
+    f, g, w = frame_vectors(p, q) if frame is None else frame
+    # everything in the equinoctial frame: r = X f + Y g, v = Xd f + Yd g
+    x, y = _dot(r, f), _dot(r, g)
+    xd, yd = _dot(v, f), _dot(v, g)
+    d_f, d_g, d_w = _dot(d, f), _dot(d, g), _dot(d, w)
+    vd = xd * d_f + yd * d_g
+    rd = x * d_f + y * d_g
+    rv = x * xd + y * yd
+    de_f = (2.0 * vd * x - rd * xd - rv * d_f) / mu
+    de_g = (2.0 * vd * y - rd * yd - rv * d_g) / mu
+    hn = x * yd - y * xd  # |H|
+    # dw = d_w (Y f − X g)/|H|, and with the I = +1 frame dp = C/2 (dw_x − p dw_z), etc.
     c2 = 0.5 * (1.0 + p * p + q * q)
-    dp = c2 * (dw[..., 0] - p * dw[..., 2])
-    dq = c2 * (-dw[..., 1] - q * dw[..., 2])
+    dp = c2 * y * d_w / hn
+    dq = c2 * x * d_w / hn
     psi = (q * dp - p * dq) / c2
-    f, g, _ = frame_vectors(p, q) if frame is None else frame
-    de_g = _dot(de, g)
-    de_f = _dot(de, f)
-    x = _dot(r, f)
-    y = _dot(r, g)
     rn = np.hypot(x, y)
     cos_l, sin_l = x / rn, y / rn
     big_b = np.sqrt(1.0 - h * h - k * k)
@@ -197,5 +190,11 @@ def gauss_rates(el, r, v, accel, mu: float, frame=None) -> np.ndarray:
     extra = (1.0 + big_b + big_b * big_b) * beta
     lam_h = ((2.0 + cc) * (cos_l + h * ss * beta) + k * extra) / rho2
     lam_k = (-(2.0 + cc) * (sin_l - k * ss * beta) - h * extra) / rho2
-    dlam = lam_h * de_g + lam_k * de_f + psi
-    return np.stack([da, de_g + k * psi, de_f - h * psi, dp, dq, dlam], axis=-1)
+    out = np.empty(x.shape + (6,))
+    out[..., 0] = 2.0 * a * a * vd / mu
+    out[..., 1] = de_g + k * psi
+    out[..., 2] = de_f - h * psi
+    out[..., 3] = dp
+    out[..., 4] = dq
+    out[..., 5] = lam_h * de_g + lam_k * de_f + psi
+    return out
