@@ -189,6 +189,21 @@ def test_negative_unsorted_times_and_dop853_agree(orsted):
     assert np.linalg.norm(r2 - r, axis=1).max() < 1.0
 
 
+def test_interpolated_short_periodic_coefficients_equal_direct_evaluation(orsted):
+    """Dense output (short-periodic coefficients on a 6 h grid, cubic splines) equals the
+    per-time evaluation to 1 mm over one day with the Sun and Moon of a test ephemeris."""
+    tle, _ = orsted
+    moon = ThirdBody(c.MU_MOON, _test_moon, "test Moon")
+    prop = DSSTPropagator.from_tle(tle, zonal_axis="gcrf", third_bodies=[moon])
+    t = np.linspace(0.0, 86400.0, 3000)  # more times than grid nodes: interpolated
+    r_grid, v_grid = prop.propagate(t)
+    few = np.append(t[::300], t[-1])  # fewer: evaluated directly (same span, same RK4 nodes)
+    r_dir, v_dir = prop.propagate(few)
+    r_dir, v_dir = r_dir[:-1], v_dir[:-1]
+    assert np.linalg.norm(r_grid[::300] - r_dir, axis=1).max() < 1e-3
+    assert np.linalg.norm(v_grid[::300] - v_dir, axis=1).max() < 1e-6
+
+
 def _orbit_average(times, states_fn, period, n=200):
     """Elements (a, h, k, p, q) averaged over one period centred on each time."""
     out = []

@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.interpolate import CubicHermiteSpline
+from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from environment import constants as c
 from environment.frames import teme_to_gcrf
@@ -91,6 +91,9 @@ class DSSTPropagator(Propagator):
         first-order theory (about 250 m after one day on the Ørsted orbit).
     n_average, n_short_periodic : int
         Quadrature nodes of the averaging and samples of the short-periodic series.
+    short_periodic_interval : float
+        Spacing (s) of the grid on which the short-periodic coefficients are computed and
+        interpolated for dense output (see :meth:`osculating_elements`).
     mu : float
         Central gravitational parameter, m³/s² (EGM96, that of the J_n).
     eop : EarthOrientation, optional
@@ -109,6 +112,7 @@ class DSSTPropagator(Propagator):
                  step: float = 86400.0, rtol: float = 1e-11, atol: float = 1e-13,
                  min_altitude: float = 100e3, second_order: bool = True,
                  n_average: int = 48, n_short_periodic: int = 32,
+                 short_periodic_interval: float = 21600.0,
                  mu: float = c.EGM96_GM, eop: EarthOrientation | None = None):
         super().__init__(epoch, eop)
         y0 = np.asarray(mean_elements, dtype=float)
@@ -139,6 +143,9 @@ class DSSTPropagator(Propagator):
         self.atol = float(atol)
         self.min_altitude = float(min_altitude)
         self.second_order = bool(second_order)
+        if not (np.isfinite(short_periodic_interval) and short_periodic_interval > 0.0):
+            raise ValueError(f"short_periodic_interval={short_periodic_interval!r} must be positive (s)")
+        self.short_periodic_interval = float(short_periodic_interval)
 
     def _axis(self, spec) -> np.ndarray:
         if isinstance(spec, str):
@@ -215,9 +222,12 @@ class DSSTPropagator(Propagator):
         )
 
     def _rk4_branch(self, t_end: float):
-        """Nodes, mean elements and rates of RK4 from 0 to t_end (either sign)."""
-        n = max(1, math.ceil(abs(t_end) / self.step))
-        ts = np.linspace(0.0, t_end, n + 1)
+        """Nodes, mean elements and rates of RK4 from 0 to t_end (either sign, non-zero)."""
+        # nodes at whole steps from the epoch (so results do not depend on the span asked
+        # for), the last one shortened to end at t_end
+        whole = np.arange(0.0, abs(t_end), self.step) * np.sign(t_end)
+        ts = np.append(whole, t_end)
+        n = ts.size - 1
         ys = np.empty((n + 1, 6))
         ds = np.empty((n + 1, 6))
         ys[0] = self.mean0
@@ -282,6 +292,13 @@ class DSSTPropagator(Propagator):
 
         return evaluate
 
+    def _mean_interpolant(self, t: np.ndarray):
+        if not np.all(np.isfinite(t)):
+            raise ValueError("mean_elements: times must be finite seconds since the epoch")
+        t_lo, t_hi = min(0.0, float(t.min(initial=0.0))), max(0.0, float(t.max(initial=0.0)))
+        build = self._rk4_interpolant if self.integrator == "rk4" else self._dop853_interpolant
+        return build(t_lo, t_hi), t_lo, t_hi
+
     def mean_elements(self, t) -> np.ndarray:
         """Mean equinoctial elements (…, 6) at ``t`` seconds since the epoch (any shape).
 
@@ -291,16 +308,31 @@ class DSSTPropagator(Propagator):
             If the mean perigee altitude drops below ``min_altitude`` inside the span.
         """
         t = np.asarray(t, dtype=float)
-        if not np.all(np.isfinite(t)):
-            raise ValueError("mean_elements: times must be finite seconds since the epoch")
-        t_lo, t_hi = min(0.0, float(t.min(initial=0.0))), max(0.0, float(t.max(initial=0.0)))
-        build = self._rk4_interpolant if self.integrator == "rk4" else self._dop853_interpolant
-        return np.asarray(build(t_lo, t_hi)(t), dtype=float)
+        return np.asarray(self._mean_interpolant(t)[0](t), dtype=float)
 
     def osculating_elements(self, t) -> np.ndarray:
-        """Osculating equinoctial elements (…, 6) at ``t`` (mean + short-periodic)."""
+        """Osculating equinoctial elements (…, 6) at ``t`` (mean + short-periodic).
+
+        For more output times than nodes of a grid with ``short_periodic_interval`` spacing,
+        the short-periodic Fourier coefficients are computed on that grid and interpolated
+        by cubic splines (they depend on the slow elements only); otherwise they are computed
+        at every time.
+        """
         t = np.asarray(t, dtype=float)
-        return self.model.mean_to_osculating(self.mean_elements(t), t)
+        mean, t_lo, t_hi = self._mean_interpolant(t)
+        y = np.asarray(mean(t), dtype=float)
+        if not self.model.has_short_periodic:
+            return y
+        n_grid = max(4, math.ceil((t_hi - t_lo) / self.short_periodic_interval) + 1)
+        if t.size <= n_grid:
+            return y + self.model.short_periodic(y, t)
+        grid = np.linspace(t_lo, t_hi, n_grid)
+        coef = self.model.short_periodic_coefficients(np.asarray(mean(grid), dtype=float), grid)
+        spline = CubicSpline(grid, np.concatenate([coef.real, coef.imag], axis=-2), axis=0)
+        parts = spline(t)
+        half = coef.shape[-2]
+        return y + self.model.evaluate_short_periodic(parts[..., :half, :] + 1j * parts[..., half:, :],
+                                                      y[..., 5])
 
     def _propagate_native(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         y = self.osculating_elements(t)

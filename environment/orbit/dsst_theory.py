@@ -174,6 +174,31 @@ class DSSTModel:
         coef[..., 5] -= 1.5 / a[..., None] * coef[..., 0] / ij
         return coef / (ij[:, None] * n[..., None, None])
 
+    @property
+    def has_short_periodic(self) -> bool:
+        """Whether the model has conservative perturbations (zonal field, third bodies)."""
+        return self.zonal is not None or bool(self.third_bodies)
+
+    def short_periodic_coefficients(self, y, t) -> np.ndarray:
+        """Complex Fourier coefficients C_j (…, J, 6), j = 1 … M/2 − 1, of the short-periodic
+        variation on the mean orbit of ``y`` (…, 6) at ``t`` (…) s:
+        η(λ) = 2 Re Σ_j C_j e^{i j λ}. They depend on the slow elements only, so they may be
+        interpolated in time (DSST practice; Danielson et al. 1995 §2.3)."""
+        y = np.asarray(y, dtype=float)
+        t = np.broadcast_to(np.asarray(t, dtype=float), y.shape[:-1])
+        _, rates = self._sample(y, t, zonal_only=False)
+        j = np.arange(1, self._sp_offsets.size // 2)
+        phase = np.exp(-1j * j * y[..., 5:6])[..., None]
+        return self._eta_coefficients(rates, y[..., 0]) * phase
+
+    @staticmethod
+    def evaluate_short_periodic(coef, lam) -> np.ndarray:
+        """η (…, 6) = 2 Re Σ_j C_j e^{i j λ} from coefficients (…, J, 6) at mean longitudes λ (…)."""
+        lam = np.asarray(lam, dtype=float)
+        j = np.arange(1, coef.shape[-2] + 1)
+        turns = np.exp(1j * j * np.remainder(lam, TWO_PI)[..., None])
+        return 2.0 * np.real(np.einsum("...j,...jk->...k", turns, coef))
+
     def short_periodic(self, y, t) -> np.ndarray:
         """First-order short-periodic variation η (…, 6) of the conservative perturbations
         (zonal field and third bodies): osculating = mean + η.
@@ -182,7 +207,7 @@ class DSSTModel:
         field and third bodies.
         """
         y = np.asarray(y, dtype=float)
-        if self.zonal is None and not self.third_bodies:
+        if not self.has_short_periodic:
             return np.zeros_like(y)
         t = np.broadcast_to(np.asarray(t, dtype=float), y.shape[:-1])
         _, rates = self._sample(y, t, zonal_only=False)
