@@ -88,7 +88,8 @@ def test_equinoctial_state_equals_keplerian_route():
 
 def test_zonal_field_is_gradient_of_potential():
     """ZonalField(6) equals −∇ of Σ μ J_n Rⁿ/rⁿ⁺¹ P_n(z/r) (scipy Legendre, central
-    differences with 1 m steps), to 1e-7 relative, about a tilted axis."""
+    differences with 1 m steps), to 1e-7 relative, about a tilted axis; its potential()
+    equals the sum."""
     axis = np.array([0.1, -0.2, 1.0]) / np.linalg.norm([0.1, -0.2, 1.0])
     field = ZonalField(6, axis)
     j = {2: c.J2, 3: c.J3, 4: c.J4, 5: c.J5, 6: c.J6}
@@ -105,6 +106,8 @@ def test_zonal_field_is_gradient_of_potential():
     grad = np.stack([(potential(r + h * ei) - potential(r - h * ei)) / (2 * h) for ei in np.eye(3)], -1)
     acc = field.acceleration(r)
     np.testing.assert_allclose(acc, -grad, rtol=0, atol=1e-7 * np.abs(acc).max())
+    # and ZonalField.potential (R, with a = ∇R) is minus that sum, to 1e-12 relative
+    np.testing.assert_allclose(field.potential(r), -potential(r), rtol=1e-12)
 
 
 def test_third_body_battin_form_equals_direct_formula():

@@ -22,6 +22,8 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from numpy.polynomial import legendre
+from numpy.polynomial import polynomial as P
 
 from environment import constants as c
 from environment.frames import gcrf_to_itrf
@@ -53,8 +55,9 @@ class ZonalField:
     -----
     With s = (r·u)/|r| the sine of the latitude above the equator normal to u, the
     perturbing potential is R = −Σ mu J_n Rₑⁿ / rⁿ⁺¹ P_n(s) and its gradient
-    a = Σ mu J_n Rₑⁿ / rⁿ⁺² [(n + 1) P_n(s) r̂ − P_n'(s) (u − s r̂)],
-    with P_n from Bonnet's recurrence and P'_{n+1} = P'_{n−1} + (2n + 1) P_n (no 1/cos φ).
+    a = Σ mu J_n Rₑⁿ / rⁿ⁺² [((n + 1) P_n(s) + s P_n'(s)) r̂ − P_n'(s) u].
+    The polynomials in s, P_n, (n + 1) P_n + s P_n' and P_n', are tabulated once as power
+    series (numpy.polynomial.legendre.leg2poly), so a call costs a few matrix products.
     For J2 this is −(3/2) J2 mu Rₑ²/r⁴ [(1 − 5 s²) r̂ + 2 s u] (Vallado eq. 8-32).
     """
 
@@ -69,43 +72,40 @@ class ZonalField:
         self.axis = u / np.linalg.norm(u)
         self.mu = float(mu)
         self.radius = float(radius)
+        degrees = np.arange(2, self.degree + 1)
+        self._degrees = degrees
+        self._jn = np.array([_J[n] for n in degrees])
+        width = self.degree + 1
+        # rows: degree n; columns: coefficient of s^k
+        p_tab, radial_tab, axis_tab = (np.zeros((degrees.size, width)) for _ in range(3))
+        for row, n in enumerate(degrees):
+            pn = legendre.leg2poly(np.eye(n + 1)[n])
+            dpn = P.polyder(pn)
+            p_tab[row, : n + 1] = pn
+            radial_tab[row, : n + 1] = P.polyadd((n + 1) * pn, P.polymulx(dpn))[: n + 1]
+            axis_tab[row, :n] = -dpn
+        self._p_tab, self._radial_tab, self._axis_tab = p_tab.T, radial_tab.T, axis_tab.T
 
-    def potential(self, r) -> np.ndarray:
-        """Perturbing potential R = −Σ mu J_n Rₑⁿ / rⁿ⁺¹ P_n(s) (m²/s², a = ∇R) at ``r`` (m)."""
-        r = np.asarray(r, dtype=float)
-        rn = np.sqrt(r[..., 0] ** 2 + r[..., 1] ** 2 + r[..., 2] ** 2)
-        s = (r @ self.axis) / rn
-        p_prev, p_cur = np.ones_like(s), s
-        ratio = self.radius / rn
-        scale = self.mu / rn * ratio
-        total = np.zeros_like(s)
-        for n in range(1, self.degree):
-            p_prev, p_cur = p_cur, ((2 * n + 1) * s * p_cur - n * p_prev) / (n + 1)
-            scale = scale * ratio
-            total -= _J[n + 1] * scale * p_cur
-        return total
-
-    def acceleration(self, r, v=None, jd_utc=None) -> np.ndarray:
-        """Zonal perturbing acceleration (m/s², GCRF) at positions ``r`` (m, GCRF)."""
+    def _terms(self, r):
         r = np.asarray(r, dtype=float)
         rn = np.sqrt(r[..., 0] ** 2 + r[..., 1] ** 2 + r[..., 2] ** 2)
         rhat = r / rn[..., None]
         s = rhat @ self.axis
-        p_prev, p_cur = np.ones_like(s), s  # P_0, P_1
-        dp_prev, dp_cur = np.zeros_like(s), np.ones_like(s)  # P_0', P_1'
-        ratio = self.radius / rn
-        coef_r = np.zeros_like(s)
-        coef_u = np.zeros_like(s)
-        scale = self.mu / (rn * rn) * ratio
-        for n in range(1, self.degree):
-            p_next = ((2 * n + 1) * s * p_cur - n * p_prev) / (n + 1)
-            dp_next = dp_prev + (2 * n + 1) * p_cur
-            p_prev, p_cur, dp_prev, dp_cur = p_cur, p_next, dp_cur, dp_next
-            deg = n + 1
-            scale = scale * ratio
-            jn = _J[deg] * scale
-            coef_r += jn * ((deg + 1) * p_cur + s * dp_cur)
-            coef_u -= jn * dp_cur
+        powers = s[..., None] ** np.arange(self.degree + 1)
+        scale = self._jn * (self.radius / rn)[..., None] ** self._degrees  # J_n (Rₑ/r)ⁿ
+        return rn, rhat, powers, scale
+
+    def potential(self, r) -> np.ndarray:
+        """Perturbing potential R = −Σ mu J_n Rₑⁿ / rⁿ⁺¹ P_n(s) (m²/s², a = ∇R) at ``r`` (m)."""
+        rn, _, powers, scale = self._terms(r)
+        return -self.mu / rn * np.sum(scale * (powers @ self._p_tab), axis=-1)
+
+    def acceleration(self, r, v=None, jd_utc=None) -> np.ndarray:
+        """Zonal perturbing acceleration (m/s², GCRF) at positions ``r`` (m, GCRF)."""
+        rn, rhat, powers, scale = self._terms(r)
+        k = self.mu / (rn * rn)
+        coef_r = k * np.sum(scale * (powers @ self._radial_tab), axis=-1)
+        coef_u = k * np.sum(scale * (powers @ self._axis_tab), axis=-1)
         return coef_r[..., None] * rhat + coef_u[..., None] * self.axis
 
 
