@@ -75,6 +75,7 @@ MODELS = {
 """Built-in coefficient files: name -> (path, GM or None if in the file, R or None)."""
 
 _TIME_VARIABLE_KEYS = ("gfct", "trnd", "dot", "acos", "asin")
+_CHUNK = 128  # points per harmonic table: bounds memory to _CHUNK·(n_max+3)² complex values
 
 
 # --------------------------------------------------------------------------- input checks
@@ -544,10 +545,10 @@ class GravityField(_EarthGravity):
         for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)):
             a, b = _differentiate(*first[i], j)
             second.append((a / r, b / r))
+        # Re[(V̄ + iW̄)(a − ib)] = a V̄ + b W̄: one complex coefficient per harmonic and output.
         self._stacks = {
-            0: (base[0][..., None], base[1][..., None]),
-            1: tuple(np.stack([f[k] for f in first], axis=-1) for k in (0, 1)),
-            2: tuple(np.stack([f[k] for f in second], axis=-1) for k in (0, 1)),
+            level: np.stack([a - 1j * b for a, b in sets], axis=-1)
+            for level, sets in ((0, [base]), (1, first), (2, second))
         }
         size = self.degree + 3
         n, m = np.meshgrid(np.arange(size, dtype=float), np.arange(size, dtype=float), indexing="ij")
@@ -564,31 +565,33 @@ class GravityField(_EarthGravity):
     def _sum(self, r_itrf, level: int) -> tuple[np.ndarray, tuple[int, ...]]:
         """Σ over the normalised solid harmonics of the stack ``level`` (0, 1, 2): (N, K)."""
         r, shape = _positions(r_itrf, "r_itrf", self._min_radius)
-        cv, cw = self._stacks[level]
-        size = cv.shape[0]
+        coef = self._stacks[level]
+        out = np.empty((r.shape[0], coef.shape[-1]))
+        for i in range(0, r.shape[0], _CHUNK):
+            z = self._harmonics(r[i : i + _CHUNK], coef.shape[0])
+            out[i : i + _CHUNK] = np.tensordot(z, coef, axes=([1, 2], [0, 1])).real
+        return out, shape
+
+    def _harmonics(self, r: np.ndarray, size: int) -> np.ndarray:
+        """Complex normalised solid harmonics Z̄_nm = V̄_nm + i W̄_nm, (N, size, size), n < size.
+
+        Cunningham recursion (Montenbruck & Gill 2000, eq. 3.29–3.31) in normalised form:
+        Z̄_nn = c_n (x + i y) R/r² Z̄_{n−1,n−1};
+        Z̄_nm = α_nm (z R/r²) Z̄_{n−1,m} − β_nm (R/r)² Z̄_{n−2,m} for m < n.
+        """
         rad2 = np.einsum("ij,ij->i", r, r)
         rho = self.radius / rad2
-        xs, ys, zs = r[:, 0] * rho, r[:, 1] * rho, r[:, 2] * rho
+        xy = ((r[:, 0] + 1j * r[:, 1]) * rho)[:, None]
+        zs = (r[:, 2] * rho)[:, None]
         q = (self.radius * rho)[:, None]
-        zs_c = zs[:, None]
-        v_prev = (self.radius / np.sqrt(rad2))[:, None]
-        w_prev = np.zeros_like(v_prev)
-        v_pp = w_pp = None
-        out = v_prev @ cv[0, :1]
+        z = np.zeros((r.shape[0], size, size), dtype=complex)
+        z[:, 0, 0] = self.radius / np.sqrt(rad2)
         al, be, sect = self._alpha, self._beta, self._sect
         for n in range(1, size):
-            v = np.empty((r.shape[0], n + 1))
-            w = np.empty_like(v)
-            v[:, :n] = al[n, :n] * zs_c * v_prev
-            w[:, :n] = al[n, :n] * zs_c * w_prev
-            if n >= 2:
-                v[:, : n - 1] -= be[n, : n - 1] * q * v_pp
-                w[:, : n - 1] -= be[n, : n - 1] * q * w_pp
-            v[:, n] = sect[n] * (xs * v_prev[:, n - 1] - ys * w_prev[:, n - 1])
-            w[:, n] = sect[n] * (xs * w_prev[:, n - 1] + ys * v_prev[:, n - 1])
-            out += v @ cv[n, : n + 1] + w @ cw[n, : n + 1]
-            v_pp, w_pp, v_prev, w_prev = v_prev, w_prev, v, w
-        return out, shape
+            # (at n = 1 the row n − 2 wraps to the still-empty last row, and β_1m = 0)
+            z[:, n, :n] = al[n, :n] * zs * z[:, n - 1, :n] - be[n, :n] * q * z[:, n - 2, :n]
+            z[:, n, n] = sect[n] * xy[:, 0] * z[:, n - 1, n - 1]
+        return z
 
     def potential(self, r_itrf) -> np.ndarray:
         """Gravitational potential ``U`` (positive, ``a = ∇U``), J/kg, at ITRF positions (m)."""
