@@ -1,0 +1,269 @@
+"""Force models of the Cowell propagator: gravity, drag, solar radiation pressure, third bodies.
+
+Each model is a small object with
+
+- ``acceleration(t, r, v, jd_utc) -> (N, 3)``: m/s², GCRF, for times ``t`` (s since the
+  propagator's epoch, (N,) or scalar), positions ``r`` (N, 3) m and velocities ``v`` (N, 3)
+  m/s in GCRF, and UTC Julian dates ``jd_utc`` ((N,) or scalar) of the same instants;
+- ``partials(t, r, v, jd_utc) -> (∂a/∂r, ∂a/∂v)``, each (N, 3, 3), used by the variational
+  equations of the state-transition matrix. Gravity and third bodies give exact (analytic)
+  partials; drag and radiation pressure fall back on central differences of their
+  acceleration (:meth:`ForceModel.partials`), which is documented on each class.
+
+Environment models are injected (the atmosphere object, the Sun position and shadow
+functions), so that any density model of :mod:`environment.atmosphere` or a test double
+can be used.
+
+References
+----------
+Montenbruck, O. & Gill, E., *Satellite Orbits*, Springer, 2000, §3.3 (third bodies, with
+the indirect term), §3.4 (radiation pressure), §3.5 (drag), §7.2 (variational equations).
+Vallado, D. A., *Fundamentals of Astrodynamics and Applications*, 4th ed., 2013, §8.6.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from environment.constants import AU, MU_MOON, MU_SUN, SOLAR_PRESSURE_1AU
+from environment.gravity import PointMass
+
+__all__ = ["ForceModel", "Gravity", "Drag", "SolarRadiationPressure", "ThirdBody"]
+
+_STEP_R = 1.0
+"""Position step of the numerical partials, m."""
+_STEP_V = 1.0e-3
+"""Velocity step of the numerical partials, m/s."""
+
+
+def _positive(value, name: str) -> float:
+    value = float(value)
+    if not (np.isfinite(value) and value > 0.0):
+        raise ValueError(f"{name}={value!r}: expected a positive finite number")
+    return value
+
+
+class ForceModel:
+    """Base class of the force models (see the module docstring for the interface)."""
+
+    exact_partials = False
+    """True when :meth:`partials` is analytic rather than a finite difference."""
+
+    def acceleration(self, t, r, v, jd_utc) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def partials(self, t, r, v, jd_utc) -> tuple[np.ndarray, np.ndarray]:
+        """∂a/∂r (1/s²) and ∂a/∂v (1/s), each (N, 3, 3), by central differences.
+
+        Steps of 1 m in position and 1 mm/s in velocity; all 12 perturbed states are
+        evaluated in one vectorised call. The truncation error is ~(step)² × third
+        derivative, far below the partials' own size for drag and radiation pressure.
+        """
+        r = np.atleast_2d(r)
+        v = np.atleast_2d(v)
+        n = r.shape[0]
+        eye = np.eye(3)
+        dr = np.concatenate([_STEP_R * eye, -_STEP_R * eye, np.zeros((6, 3))])
+        dv = np.concatenate([np.zeros((6, 3)), _STEP_V * eye, -_STEP_V * eye])
+        rr = (r[:, None, :] + dr[None]).reshape(-1, 3)
+        vv = (v[:, None, :] + dv[None]).reshape(-1, 3)
+        tt = np.repeat(np.broadcast_to(t, (n,)), 12)
+        jj = np.repeat(np.broadcast_to(jd_utc, (n,)), 12)
+        a = self.acceleration(tt, rr, vv, jj).reshape(n, 12, 3)
+        dadr = (a[:, 0:3] - a[:, 3:6]) / (2 * _STEP_R)
+        dadv = (a[:, 6:9] - a[:, 9:12]) / (2 * _STEP_V)
+        return np.swapaxes(dadr, 1, 2), np.swapaxes(dadv, 1, 2)
+
+
+class Gravity(ForceModel):
+    """Earth gravity from a field of :mod:`environment.gravity` (default: point mass, WGS-84 GM).
+
+    Parameters
+    ----------
+    field : PointMass, ZonalGravity or GravityField, optional
+        Anything with ``acceleration(r_gcrf, jd_utc, dut1, xp, yp)`` and ``gradient(...)``.
+    eop : environment.orbit.base.EarthOrientation, optional
+        Earth orientation for the GCRF→ITRF rotation (default UT1 = UTC, no polar motion).
+
+    Notes
+    -----
+    The partials are the field's analytic gravity gradient; ∂a/∂v = 0.
+    """
+
+    exact_partials = True
+
+    def __init__(self, field=None, eop=None):
+        self.field = PointMass() if field is None else field
+        if not (hasattr(self.field, "acceleration") and hasattr(self.field, "gradient")):
+            raise TypeError(f"field={field!r}: expected a gravity model with acceleration() and gradient()")
+        self._eop = (0.0, 0.0, 0.0) if eop is None else (eop.dut1, eop.xp, eop.yp)
+
+    def __repr__(self) -> str:
+        return f"Gravity({self.field!r})"
+
+    @property
+    def mu(self) -> float:
+        """The field's GM, m³/s²."""
+        return self.field.mu
+
+    def acceleration(self, t, r, v, jd_utc) -> np.ndarray:
+        return self.field.acceleration(r, jd_utc, *self._eop)
+
+    def partials(self, t, r, v, jd_utc) -> tuple[np.ndarray, np.ndarray]:
+        g = self.field.gradient(np.atleast_2d(r), jd_utc, *self._eop)
+        return g, np.zeros_like(g)
+
+
+class Drag(ForceModel):
+    """Atmospheric drag on a cannonball in an atmosphere co-rotating with the Earth.
+
+    ``a = −½ ρ (C_d A/m) |v_rel| v_rel`` with ``v_rel = v − ω⊕ × r``
+    (:func:`environment.atmosphere.relative_velocity`).
+
+    Parameters
+    ----------
+    atmosphere : object
+        A density model with ``density(r_gcrf, jd_utc) -> (N,)`` kg/m³ (e.g.
+        ``environment.atmosphere.HarrisPriester()``).
+    cd : float
+        Drag coefficient, – (typically 2.0–2.4).
+    area_to_mass : float
+        Mean cross-section area over mass, m²/kg.
+    relative_velocity : callable, optional
+        ``(r_gcrf, v_gcrf) -> v_rel`` m/s; default the atmosphere module's co-rotation.
+
+    Notes
+    -----
+    The partials (for the STM) are central differences (:meth:`ForceModel.partials`).
+    """
+
+    def __init__(self, atmosphere, cd: float = 2.2, area_to_mass: float = 0.01, relative_velocity=None):
+        if not hasattr(atmosphere, "density"):
+            raise TypeError(f"atmosphere={atmosphere!r}: expected an object with density(r_gcrf, jd_utc)")
+        self.atmosphere = atmosphere
+        self.cd = _positive(cd, "cd")
+        self.area_to_mass = _positive(area_to_mass, "area_to_mass")
+        if relative_velocity is None:
+            from environment.atmosphere import relative_velocity
+        self._relative_velocity = relative_velocity
+
+    def __repr__(self) -> str:
+        return f"Drag({self.atmosphere!r}, cd={self.cd}, area_to_mass={self.area_to_mass})"
+
+    def acceleration(self, t, r, v, jd_utc) -> np.ndarray:
+        r = np.atleast_2d(r)
+        v_rel = self._relative_velocity(r, np.atleast_2d(v))
+        rho = np.asarray(self.atmosphere.density(r, jd_utc), dtype=float).reshape(-1, 1)
+        speed = np.linalg.norm(v_rel, axis=-1, keepdims=True)
+        return -0.5 * self.cd * self.area_to_mass * rho * speed * v_rel
+
+
+class SolarRadiationPressure(ForceModel):
+    """Solar radiation pressure on a cannonball, with the Earth's shadow.
+
+    ``a = ν C_r P⊙ (AU/|d|)² (A/m) d/|d|`` with ``d = r − r⊙`` (pointing away from the Sun),
+    ``P⊙ = 1361 W/m² / c`` at 1 AU (``constants.SOLAR_PRESSURE_1AU``) and ν the illumination
+    fraction (:func:`environment.eclipse.illumination`).
+
+    Parameters
+    ----------
+    cr : float
+        Radiation-pressure coefficient, 1 (absorber) … 2 (mirror).
+    area_to_mass : float
+        Mean cross-section area over mass, m²/kg.
+    shadow : {"conical", "cylindrical"} or None
+        Shadow model of :func:`environment.eclipse.illumination`; None: always lit.
+    sun_position, illumination : callable, optional
+        ``sun_position(jd_utc) -> (N, 3)`` m GCRF and ``illumination(r_sat, r_sun, model)``;
+        default those of :mod:`environment.ephemeris` and :mod:`environment.eclipse`.
+
+    Notes
+    -----
+    The partials are central differences (:meth:`ForceModel.partials`); across a shadow
+    boundary they are those of the smooth conical penumbra.
+    """
+
+    def __init__(self, cr: float = 1.5, area_to_mass: float = 0.01, shadow: str | None = "conical",
+                 sun_position=None, illumination=None):
+        if shadow not in ("conical", "cylindrical", None):
+            raise ValueError(f"shadow={shadow!r}: expected 'conical', 'cylindrical' or None")
+        self.cr = _positive(cr, "cr")
+        self.area_to_mass = _positive(area_to_mass, "area_to_mass")
+        self.shadow = shadow
+        if sun_position is None:
+            from environment.ephemeris import sun_position
+        if illumination is None and shadow is not None:
+            from environment.eclipse import illumination
+        self._sun, self._illumination = sun_position, illumination
+
+    def __repr__(self) -> str:
+        return f"SolarRadiationPressure(cr={self.cr}, area_to_mass={self.area_to_mass}, shadow={self.shadow!r})"
+
+    def acceleration(self, t, r, v, jd_utc) -> np.ndarray:
+        r = np.atleast_2d(r)
+        sun = np.broadcast_to(self._sun(jd_utc), r.shape)
+        d = r - sun
+        dist = np.linalg.norm(d, axis=-1, keepdims=True)
+        a = self.cr * SOLAR_PRESSURE_1AU * self.area_to_mass * (AU / dist) ** 2 * d / dist
+        if self.shadow is not None:
+            nu = np.asarray(self._illumination(r, sun, model=self.shadow), dtype=float).reshape(-1, 1)
+            a = nu * a
+        return a
+
+
+class ThirdBody(ForceModel):
+    """Point-mass attraction of the Sun or the Moon on the satellite, relative to the Earth.
+
+    ``a = −μ_b [(r − s)/|r − s|³ + s/|s|³]`` with ``s`` the body's geocentric position: the
+    direct term minus the body's attraction on the Earth (the indirect term).
+
+    Parameters
+    ----------
+    body : {"sun", "moon"}
+        The perturbing body; its GM comes from :mod:`environment.constants` (DE430).
+    position : callable, optional
+        ``position(jd_utc) -> (N, 3)`` m GCRF; default :func:`environment.ephemeris.sun_position`
+        or :func:`~environment.ephemeris.moon_position`.
+    mu : float, optional
+        Override the body's GM, m³/s².
+
+    Notes
+    -----
+    Exact partials: ``∂a/∂r = μ_b/|r − s|³ (3 û ûᵀ − I)``, ``û = (r − s)/|r − s|``.
+    """
+
+    exact_partials = True
+
+    def __init__(self, body: str = "sun", position=None, mu: float | None = None):
+        body = str(body).lower()
+        if body not in ("sun", "moon"):
+            raise ValueError(f"body={body!r}: expected 'sun' or 'moon'")
+        self.body = body
+        default = MU_SUN if body == "sun" else MU_MOON
+        self.mu = _positive(default if mu is None else mu, "mu")
+        if position is None:
+            from environment import ephemeris
+
+            position = ephemeris.sun_position if body == "sun" else ephemeris.moon_position
+        self._position = position
+
+    def __repr__(self) -> str:
+        return f"ThirdBody({self.body!r})"
+
+    def _geometry(self, r, jd_utc):
+        r = np.atleast_2d(r)
+        s = np.broadcast_to(self._position(jd_utc), r.shape)
+        return r - s, s
+
+    def acceleration(self, t, r, v, jd_utc) -> np.ndarray:
+        d, s = self._geometry(r, jd_utc)
+        dn = np.linalg.norm(d, axis=-1, keepdims=True)
+        sn = np.linalg.norm(s, axis=-1, keepdims=True)
+        return -self.mu * (d / dn**3 + s / sn**3)
+
+    def partials(self, t, r, v, jd_utc) -> tuple[np.ndarray, np.ndarray]:
+        d, _ = self._geometry(r, jd_utc)
+        dn = np.linalg.norm(d, axis=-1)
+        u = d / dn[:, None]
+        g = self.mu / dn[:, None, None] ** 3 * (3.0 * u[:, :, None] * u[:, None, :] - np.eye(3))
+        return g, np.zeros_like(g)
