@@ -106,7 +106,15 @@ class _EarthGravity:
     def gradient_itrf(self, r_itrf) -> np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
 
-    def acceleration(self, r_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0) -> np.ndarray:
+    def _rotation(self, jd_utc, dut1, xp, yp, rotation):
+        if rotation is None:
+            return gcrf_to_itrf(jd_utc, dut1, xp, yp)
+        m = np.asarray(rotation, dtype=float)
+        if m.shape[-2:] != (3, 3):
+            raise ValueError(f"rotation: expected GCRF->ITRF matrices of shape (..., 3, 3), got {m.shape}")
+        return m
+
+    def acceleration(self, r_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, rotation=None) -> np.ndarray:
         """Gravitational acceleration in GCRF.
 
         Parameters
@@ -117,6 +125,9 @@ class _EarthGravity:
             Julian date(s), UTC, of the positions (for the GCRF→ITRF rotation).
         dut1, xp, yp : float
             UT1 − UTC (s) and polar motion (arcsec), see :func:`environment.frames.gcrf_to_itrf`.
+        rotation : array_like, shape (3, 3) or (N, 3, 3), optional
+            Precomputed GCRF→ITRF matrices of these instants (then ``jd_utc`` and the EOP are
+            not used), e.g. from an integrator's interpolated table.
 
         Returns
         -------
@@ -124,11 +135,11 @@ class _EarthGravity:
             Acceleration, m/s², GCRF.
         """
         r = as_vectors(r_gcrf, "r_gcrf")
-        m = gcrf_to_itrf(jd_utc, dut1, xp, yp)
+        m = self._rotation(jd_utc, dut1, xp, yp, rotation)
         a_itrf = self.acceleration_itrf(np.einsum("...ij,...j->...i", m, r))
         return np.einsum("...ji,...j->...i", m, a_itrf)
 
-    def gradient(self, r_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0) -> np.ndarray:
+    def gradient(self, r_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, rotation=None) -> np.ndarray:
         """Gravity gradient ∂a/∂r in GCRF (symmetric, trace 0 outside the masses).
 
         Parameters are those of :meth:`acceleration`.
@@ -139,7 +150,7 @@ class _EarthGravity:
             ``G[i, j] = ∂a_i/∂r_j``, 1/s², GCRF.
         """
         r = as_vectors(r_gcrf, "r_gcrf")
-        m = gcrf_to_itrf(jd_utc, dut1, xp, yp)
+        m = self._rotation(jd_utc, dut1, xp, yp, rotation)
         g_itrf = self.gradient_itrf(np.einsum("...ij,...j->...i", m, r))
         return np.einsum("...ki,...kl,...lj->...ij", m, g_itrf, m)
 
@@ -181,11 +192,11 @@ class PointMass(_EarthGravity):
         g = 3.0 * u[:, :, None] * u[:, None, :] - np.eye(3)
         return (self.mu / rad[:, None, None] ** 3 * g).reshape(shape + (3, 3))
 
-    def acceleration(self, r_gcrf, jd_utc=None, dut1=0.0, xp=0.0, yp=0.0) -> np.ndarray:
+    def acceleration(self, r_gcrf, jd_utc=None, dut1=0.0, xp=0.0, yp=0.0, rotation=None) -> np.ndarray:
         """Acceleration in GCRF, m/s² (the field is spherical: no rotation, ``jd_utc`` unused)."""
         return self.acceleration_itrf(as_vectors(r_gcrf, "r_gcrf"))
 
-    def gradient(self, r_gcrf, jd_utc=None, dut1=0.0, xp=0.0, yp=0.0) -> np.ndarray:
+    def gradient(self, r_gcrf, jd_utc=None, dut1=0.0, xp=0.0, yp=0.0, rotation=None) -> np.ndarray:
         """Gravity gradient in GCRF, 1/s² (no rotation needed, ``jd_utc`` unused)."""
         return self.gradient_itrf(as_vectors(r_gcrf, "r_gcrf"))
 
@@ -238,6 +249,11 @@ class ZonalGravity(_EarthGravity):
         if not (mu > 0 and radius > 0):
             raise ValueError(f"mu={mu!r}, radius={radius!r}: expected positive values")
         self.degree, self.mu, self.radius, self.j = degree, float(mu), float(radius), j
+        pp = np.polynomial.polynomial
+        self._poly = [
+            (n, jn, _LEGENDRE[n], pp.polyder(_LEGENDRE[n]), pp.polyder(_LEGENDRE[n], 2))
+            for n, jn in zip(range(2, degree + 1), j, strict=True)
+        ]
 
     def __repr__(self) -> str:
         return f"ZonalGravity(degree={self.degree}, mu={self.mu!r}, radius={self.radius!r})"
@@ -251,8 +267,8 @@ class ZonalGravity(_EarthGravity):
         """Potential, J/kg, at ITRF positions (m)."""
         r, shape, rad, s = self._terms(r_itrf)
         total = np.ones_like(rad)
-        for n, jn in zip(range(2, self.degree + 1), self.j, strict=True):
-            total -= jn * (self.radius / rad) ** n * np.polynomial.polynomial.polyval(s, _LEGENDRE[n])
+        for n, jn, c, _, _ in self._poly:
+            total -= jn * (self.radius / rad) ** n * np.polynomial.polynomial.polyval(s, c)
         return (self.mu / rad * total).reshape(shape)
 
     def acceleration_itrf(self, r_itrf) -> np.ndarray:
@@ -260,9 +276,8 @@ class ZonalGravity(_EarthGravity):
         r, shape, rad, s = self._terms(r_itrf)
         acc = -self.mu * r / rad[:, None] ** 3
         pp = np.polynomial.polynomial
-        for n, jn in zip(range(2, self.degree + 1), self.j, strict=True):
-            c = _LEGENDRE[n]
-            p, dp = pp.polyval(s, c), pp.polyval(s, pp.polyder(c))
+        for n, jn, c, d1, _ in self._poly:
+            p, dp = pp.polyval(s, c), pp.polyval(s, d1)
             k = self.mu * jn * self.radius**n / rad ** (n + 2)
             acc += k[:, None] * ((n + 1) * p + s * dp)[:, None] * r / rad[:, None]
             acc[:, 2] -= k * dp
@@ -276,9 +291,7 @@ class ZonalGravity(_EarthGravity):
         ds = (ez - s[:, None] * u) / rad[:, None]  # ∇s
         grad = self.mu / rad[:, None, None] ** 3 * (3.0 * u[:, :, None] * u[:, None, :] - np.eye(3))
         pp = np.polynomial.polynomial
-        for n, jn in zip(range(2, self.degree + 1), self.j, strict=True):
-            c = _LEGENDRE[n]
-            d1, d2 = pp.polyder(c), pp.polyder(c, 2)
+        for n, jn, c, d1, d2 in self._poly:
             p, dp, ddp = pp.polyval(s, c), pp.polyval(s, d1), pp.polyval(s, d2)
             f = (n + 1) * p + s * dp
             df = (n + 2) * dp + s * ddp

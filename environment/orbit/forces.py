@@ -27,6 +27,7 @@ import numpy as np
 
 from environment.constants import AU, MU_MOON, MU_SUN, SOLAR_PRESSURE_1AU
 from environment.gravity import PointMass
+from environment.orbit._rotation import EarthRotationTable
 
 __all__ = ["ForceModel", "Gravity", "Drag", "SolarRadiationPressure", "ThirdBody"]
 
@@ -84,19 +85,28 @@ class Gravity(ForceModel):
         Anything with ``acceleration(r_gcrf, jd_utc, dut1, xp, yp)`` and ``gradient(...)``.
     eop : environment.orbit.base.EarthOrientation, optional
         Earth orientation for the GCRF→ITRF rotation (default UT1 = UTC, no polar motion).
+    rotation : callable, optional
+        ``rotation(jd_utc) -> (..., 3, 3)`` GCRF→ITRF matrices replacing the IAU 2006/2000A
+        rotation (e.g. a uniform rotation for a conservation test).
 
     Notes
     -----
-    The partials are the field's analytic gravity gradient; ∂a/∂v = 0.
+    The GCRF→ITRF rotation comes from an interpolated table
+    (:class:`environment.orbit._rotation.EarthRotationTable`, error < 1e-12 rad against
+    :func:`environment.frames.gcrf_to_itrf`). The partials are the field's analytic gravity
+    gradient; ∂a/∂v = 0.
     """
 
     exact_partials = True
 
-    def __init__(self, field=None, eop=None):
+    def __init__(self, field=None, eop=None, rotation=None):
         self.field = PointMass() if field is None else field
         if not (hasattr(self.field, "acceleration") and hasattr(self.field, "gradient")):
             raise TypeError(f"field={field!r}: expected a gravity model with acceleration() and gradient()")
-        self._eop = (0.0, 0.0, 0.0) if eop is None else (eop.dut1, eop.xp, eop.yp)
+        if rotation is None:
+            eop_args = (0.0, 0.0, 0.0) if eop is None else (eop.dut1, eop.xp, eop.yp)
+            rotation = EarthRotationTable(*eop_args).matrix
+        self._rotation = rotation
 
     def __repr__(self) -> str:
         return f"Gravity({self.field!r})"
@@ -107,10 +117,10 @@ class Gravity(ForceModel):
         return self.field.mu
 
     def acceleration(self, t, r, v, jd_utc) -> np.ndarray:
-        return self.field.acceleration(r, jd_utc, *self._eop)
+        return self.field.acceleration(r, jd_utc, rotation=self._rotation(jd_utc))
 
     def partials(self, t, r, v, jd_utc) -> tuple[np.ndarray, np.ndarray]:
-        g = self.field.gradient(np.atleast_2d(r), jd_utc, *self._eop)
+        g = self.field.gradient(np.atleast_2d(r), jd_utc, rotation=self._rotation(jd_utc))
         return g, np.zeros_like(g)
 
 
@@ -197,7 +207,8 @@ class SolarRadiationPressure(ForceModel):
         self._sun, self._illumination = sun_position, illumination
 
     def __repr__(self) -> str:
-        return f"SolarRadiationPressure(cr={self.cr}, area_to_mass={self.area_to_mass}, shadow={self.shadow!r})"
+        return (f"SolarRadiationPressure(cr={self.cr}, area_to_mass={self.area_to_mass}, "
+                f"shadow={self.shadow!r})")
 
     def acceleration(self, t, r, v, jd_utc) -> np.ndarray:
         r = np.atleast_2d(r)
