@@ -17,14 +17,15 @@ Petit, G. & Luzum, B. (eds.), *IERS Conventions (2010)*, IERS TN 36, §5.4 (M = 
 
 from __future__ import annotations
 
+import erfa
 import numpy as np
 
-from environment.constants import SECONDS_PER_DAY
+from environment.constants import JD_J2000, SECONDS_PER_DAY
 from environment.frames import gcrf_to_itrf
-from environment.time import earth_rotation_angle
 
 _STEP_DAYS = 1.0 / 96.0
 _MARGIN_DAYS = 1.0
+_OFFSETS = np.arange(-1, 3)
 
 
 def _rot3(theta) -> np.ndarray:
@@ -54,8 +55,9 @@ class EarthRotationTable:
         self._hi = -np.inf
         self._q = np.empty((0, 3, 3))
 
-    def _theta(self, jd_utc):
-        return earth_rotation_angle(np.asarray(jd_utc, dtype=float) + self.dut1 / SECONDS_PER_DAY)
+    def _theta(self, jd_utc) -> np.ndarray:
+        """Earth rotation angle (IAU 2000, ERFA era00) at UT1 = UTC + dut1, two-part for precision."""
+        return erfa.era00(JD_J2000, np.asarray(jd_utc, dtype=float) - JD_J2000 + self.dut1 / SECONDS_PER_DAY)
 
     def _extend(self, jd_min: float, jd_max: float) -> None:
         # Grow by at least half the present span, so a long integration rebuilds O(log) times.
@@ -66,19 +68,39 @@ class EarthRotationTable:
         nodes = lo + _STEP_DAYS * np.arange(n)
         m = gcrf_to_itrf(nodes, self.dut1, self.xp, self.yp)
         self._q = np.swapaxes(_rot3(self._theta(nodes)), -1, -2) @ m
+        self._q9 = self._q.reshape(-1, 9)
         self._lo, self._hi = lo, nodes[-1]
 
     def matrix(self, jd_utc) -> np.ndarray:
         """GCRF→ITRF matrices at UTC Julian dates ``jd_utc`` (scalar or (N,)): (..., 3, 3)."""
         jd = np.asarray(jd_utc, dtype=float)
+        if jd.ndim == 0:
+            return self._matrix_scalar(float(jd))
         jmin, jmax = float(np.min(jd)), float(np.max(jd))
         if jmin < self._lo + 2 * _STEP_DAYS or jmax > self._hi - 2 * _STEP_DAYS:
             self._extend(jmin, jmax)
         u = (jd - self._lo) / _STEP_DAYS
         i = np.floor(u).astype(int)
-        f = (u - i)[..., None, None]
-        q = self._q
-        w = (-f * (f - 1) * (f - 2) / 6, (f + 1) * (f - 1) * (f - 2) / 2,
-             -(f + 1) * f * (f - 2) / 2, (f + 1) * f * (f - 1) / 6)
-        qi = w[0] * q[i - 1] + w[1] * q[i] + w[2] * q[i + 1] + w[3] * q[i + 2]
+        f = (u - i)[..., None]
+        w = np.concatenate([-f * (f - 1) * (f - 2) / 6, (f + 1) * (f - 1) * (f - 2) / 2,
+                            -(f + 1) * f * (f - 2) / 2, (f + 1) * f * (f - 1) / 6], axis=-1)
+        qi = np.einsum("...k,...kij->...ij", w, self._q[i[..., None] + _OFFSETS])
         return _rot3(self._theta(jd)) @ qi
+
+    def _matrix_scalar(self, jd: float) -> np.ndarray:
+        """The same for one instant, with Python scalars (the integrator's hot path)."""
+        if not (self._lo + 2 * _STEP_DAYS <= jd <= self._hi - 2 * _STEP_DAYS):
+            self._extend(jd, jd)
+        u = (jd - self._lo) / _STEP_DAYS
+        i = int(u)
+        f = u - i
+        w = np.array([-f * (f - 1) * (f - 2) / 6, (f + 1) * (f - 1) * (f - 2) / 2,
+                      -(f + 1) * f * (f - 2) / 2, (f + 1) * f * (f - 1) / 6])
+        q = (w @ self._q9[i - 1 : i + 3]).reshape(3, 3)
+        th = float(self._theta(jd))
+        c, s = np.cos(th), np.sin(th)
+        out = np.empty((3, 3))
+        out[0] = c * q[0] + s * q[1]
+        out[1] = c * q[1] - s * q[0]
+        out[2] = q[2]
+        return out
