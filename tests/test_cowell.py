@@ -204,3 +204,21 @@ def test_from_elements_and_bad_inputs(leo):
         CowellPropagator(*leo, EPOCH).propagate_with_stm(10.0)
     with pytest.raises(ValueError, match="finite"):
         CowellPropagator(*leo, EPOCH).propagate([np.nan])
+
+
+def test_from_tle_starts_on_the_sgp4_state():
+    """Spacetrack Report #3 case 88888: the initial state, back in TEME, equals the report's
+    SGP4 state at t = 0 to 10 m and 1 cm/s (1980 single-precision output)."""
+    from pathlib import Path
+
+    from environment.orbit.tle import TLE
+
+    lines = (Path(__file__).parent / "data" / "str3_88888_sgp_sgp4.txt").read_text().splitlines()
+    tle = TLE.from_lines(lines[1][2:], lines[2][2:])
+    ref = next(p for p in (ln.split() for ln in lines) if p[:2] == ["SGP4", "0"])
+    prop = CowellPropagator.from_tle(tle)
+    r, v = prop.propagate(0.0, frame="teme")
+    np.testing.assert_allclose(r, np.array(ref[2:5], float) * 1e3, atol=10.0)
+    np.testing.assert_allclose(v, np.array(ref[5:8], float) * 1e3, atol=1e-2)
+    with pytest.raises(TypeError, match="TLE"):
+        CowellPropagator.from_tle("1 88888U ...")

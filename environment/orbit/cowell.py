@@ -145,6 +145,36 @@ class CowellPropagator(Propagator):
         r, v = keplerian_to_cartesian(a, e, i, raan, argp, nu, mu)
         return cls(r, v, epoch, **kwargs)
 
+    @classmethod
+    def from_tle(cls, tle, forces=None, eop: EarthOrientation | None = None, **kwargs):
+        """Start from the SGP4 state (WGS-72 constants) of a TLE at its epoch, in GCRF.
+
+        The TLE's mean elements are turned into an osculating state by SGP4 at t = 0
+        (Vallado et al. 2006, through the ``sgp4`` package) and rotated TEME → GCRF. B* is
+        not translated into a drag model: pass ``forces`` (default point mass).
+
+        Raises
+        ------
+        TypeError
+            If ``tle`` is not an :class:`environment.orbit.tle.TLE`.
+        ValueError
+            If SGP4 rejects the elements (the sgp4 error code is named).
+        """
+        from sgp4.api import SGP4_ERRORS, WGS72, Satrec
+
+        from environment.frames import teme_to_gcrf
+        from environment.orbit.tle import TLE
+
+        if not isinstance(tle, TLE):
+            raise TypeError(f"from_tle: expected a TLE, got {type(tle).__name__}")
+        sat = Satrec.twoline2rv(tle.line1, tle.line2, WGS72)
+        err, r_km, v_kms = sat.sgp4_tsince(0.0)
+        if err != 0:
+            raise ValueError(f"from_tle: SGP4 error {err} at the TLE epoch: {SGP4_ERRORS[err]}")
+        eop = eop or EarthOrientation()
+        r, v = teme_to_gcrf(np.array(r_km) * 1e3, np.array(v_kms) * 1e3, tle.epoch.jd_utc(0.0), *eop.args())
+        return cls(r, v, tle.epoch, forces=forces, eop=eop, **kwargs)
+
     # ------------------------------------------------------------------ equations of motion
     def _accelerations(self, t, r, v, jd):
         return sum(f.acceleration(t, r, v, jd) for f in self.forces)
