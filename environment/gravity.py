@@ -28,11 +28,14 @@ the six second derivatives are computed once, at construction, from C̄, S̄. Th
 the acceleration and the exact (analytic) gravity gradient are then the same weighted sum
 over one recursion run to degree n_max, n_max + 1 or n_max + 2.
 
-Accuracy (tests/test_gravity.py): the harmonic sum truncated to zonals equals the closed
-form to 1e-12 relative; the acceleration equals a central-difference gradient of the
-potential to 1e-7 relative; the WGS-84 normal field (even zonals from the ellipsoid
-constants plus the centrifugal term) reproduces Somigliana's published normal gravity to
-1e-9 relative; the potential equals an independent sum over SciPy's spherical harmonics.
+Accuracy (tests/test_gravity.py, tolerance / measured): the harmonic sum truncated to
+zonals equals the closed form (1e-12 / 4e-16 relative); the acceleration equals a
+central-difference gradient of the potential at degree 70 (1e-8 / 4e-9, the difference's
+own error); the analytic gradient equals central differences of the acceleration
+(1e-8 / 2e-9) and has zero trace (1e-12 / 7e-16); the WGS-84 normal field (even zonals
+from the ellipsoid constants plus the centrifugal term) reproduces Somigliana's published
+normal gravity (1e-11 / 5e-13 relative); the potential equals an independent direct sum
+over SciPy's spherical harmonics (1e-13 / 7e-15 at degree 70).
 
 References
 ----------

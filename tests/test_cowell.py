@@ -75,7 +75,7 @@ def test_rk4_equals_kepler_with_fourth_order_convergence(leo):
 
 def test_energy_conserved_with_zonal_gravity(leo):
     """J2–J6 zonal field: E = v²/2 − U(r_itrf) constant to 1e-9 relative over 12 h
-    (measured 1.5e-10; the residual is real physics: the ITRF pole precesses and nutates in
+    (measured 1.3e-10; the residual is real physics: the ITRF pole precesses and nutates in
     GCRF, which makes the field slightly time dependent)."""
     r0, v0 = leo
     z = ZonalGravity(6)
@@ -89,7 +89,7 @@ def test_energy_conserved_with_zonal_gravity(leo):
 
 def test_jacobi_integral_full_field_uniform_rotation(leo):
     """EGM96 20×20 in an Earth rotating uniformly at ω⊕ about its axis: the Jacobi integral
-    ½|v_rot|² − ½ω²(x² + y²) − U is conserved to 1e-11 relative over 6 h (measured ~1e-12)."""
+    ½|v_rot|² − ½ω²(x² + y²) − U is conserved to 1e-11 relative over 6 h (measured 1.9e-12)."""
     r0, v0 = leo
     field = GravityField("EGM96", 20)
     jd0 = 2460370.5
@@ -132,7 +132,8 @@ def test_j2_nodal_precession_rate():
 
 def test_stm_matches_finite_differences(leo):
     """Φ(t) from the variational equations (J2–J6 + Moon, exact gradients) vs central
-    differences of the flow (δr = 1 m, δv = 1 mm/s) after 1 h: 1e-6 of each column's scale."""
+    differences of the flow (δr = 1 m, δv = 1 mm/s) after 1 h: 1e-7 of each column's scale
+    (measured 6e-9)."""
     r0, v0 = leo
     forces = [Gravity(ZonalGravity(6)), ThirdBody("moon")]
     kw = dict(rtol=1e-12, atol=1e-7)
@@ -148,7 +149,7 @@ def test_stm_matches_finite_differences(leo):
         minus = CowellPropagator(r0 - dy[:3], v0 - dy[3:], EPOCH, forces, **kw).propagate(t)
         num[:, j] = (np.concatenate(plus) - np.concatenate(minus)) / (2 * h)
     scale = np.max(np.abs(num), axis=0)
-    assert np.max(np.abs(phi - num) / scale) < 1e-6
+    assert np.max(np.abs(phi - num) / scale) < 1e-7
 
 
 def test_stm_rk4_and_dop853_agree(leo):
@@ -166,7 +167,8 @@ def test_stm_rk4_and_dop853_agree(leo):
 @pytest.mark.parametrize("method", ["DOP853", "RK4"])
 def test_decay_error_names_the_time(method):
     """An orbit whose perigee (90 km) lies below min_altitude = 100 km, started at apogee:
-    DecayError at the Kepler crossing time of the 100 km height (to 0.5 s); states before are fine."""
+    DecayError at the Kepler crossing time of the 100 km height (0.5 s; measured 2e-5 s DOP853,
+    0.015 s RK4 5 s); states before are fine."""
     a = 6378137.0 + (90e3 + 1000e3) / 2
     e = (1000e3 - 90e3) / (2 * a)
     r0, v0 = keplerian_to_cartesian(a, e, 0.0, 0.0, 0.0, np.pi)  # equatorial: height = |r| − R_e

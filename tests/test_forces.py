@@ -27,8 +27,8 @@ JD = 2460370.5
 
 def test_drag_decay_rate_of_circular_equatorial_orbit():
     """Point mass + drag (Vallado exponential atmosphere, B = C_d A/m = 0.022 m²/kg) at 300 km:
-    the osculating semi-major axis after one orbit matches the analytic decay law to 1 %
-    of the decay (measured 0.1 %), about 150 m."""
+    the osculating semi-major axis after one orbit matches the analytic decay law to 1e-4
+    of the decay (measured 1.2e-6 of the 131 m)."""
     a0 = WGS84_A + 300e3
     v_circ = np.sqrt(MU_EARTH / a0)
     r0, v0 = np.array([a0, 0.0, 0.0]), np.array([0.0, v_circ, 0.0])
@@ -47,7 +47,7 @@ def test_drag_decay_rate_of_circular_equatorial_orbit():
 
     da_ref = solve_ivp(rate, (0, period), [a0], rtol=1e-10).y[0, -1] - a0
     assert 100.0 < -da_ref < 200.0
-    assert da_num == pytest.approx(da_ref, rel=1e-2)
+    assert da_num == pytest.approx(da_ref, rel=1e-4)
 
 
 def test_third_body_tidal_limit_and_partials():

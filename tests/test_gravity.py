@@ -159,8 +159,8 @@ def test_potential_equals_independent_scipy_sum(model, degree):
 
 def test_wgs84_normal_gravity_matches_somigliana(tmp_path):
     """Even zonals of the WGS-84 level ellipsoid (.gfc written here) plus the centrifugal
-    acceleration reproduce TR8350.2's normal gravity on the ellipsoid: magnitude 1e-9 relative,
-    direction along the ellipsoid normal within 1e-9 rad."""
+    acceleration reproduce TR8350.2's normal gravity on the ellipsoid: magnitude 1e-11
+    relative (measured 4.5e-13), direction along the ellipsoid normal within 1e-12 rad."""
     a, f, gm, omega = k.WGS84_A, k.WGS84_F, k.WGS84_GM, k.WGS84_OMEGA
     b = a * (1 - f)
     e2 = 1 - (b / a) ** 2
@@ -184,10 +184,10 @@ def test_wgs84_normal_gravity_matches_somigliana(tmp_path):
     gamma_e, kk, e2_pub = 9.7803253359, 0.00193185265241, 0.00669437999013
     s2 = np.sin(lat) ** 2
     gamma = gamma_e * (1 + kk * s2) / np.sqrt(1 - e2_pub * s2)
-    np.testing.assert_allclose(np.linalg.norm(g, axis=1), gamma, rtol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(g, axis=1), gamma, rtol=1e-11)
     normal = -np.column_stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)])
     sin_angle = np.linalg.norm(np.cross(g, normal), axis=1) / np.linalg.norm(g, axis=1)
-    assert np.max(sin_angle) < 1e-9 and np.all(np.einsum("ij,ij->i", g, normal) > 0)
+    assert np.max(sin_angle) < 1e-12 and np.all(np.einsum("ij,ij->i", g, normal) > 0)
 
 
 def test_degree70_stable_at_the_poles(ggm70):

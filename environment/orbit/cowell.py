@@ -202,7 +202,7 @@ class CowellPropagator(Propagator):
     def _decay_error(self, t_decay: float) -> DecayError:
         return DecayError(
             f"CowellPropagator: height fell below min_altitude={self.min_altitude:.0f} m at "
-            f"t={t_decay:.3f} s ({self.epoch.isoformat(t_decay, digits=3)} UTC)",
+            f"t={t_decay:.3f} s ({self.epoch.isoformat(t_decay, digits=3)})",
             t_decay,
         )
 
