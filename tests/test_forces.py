@@ -110,3 +110,28 @@ def test_force_bad_inputs():
         ThirdBody("jupiter")
     with pytest.raises(TypeError, match="gravity model"):
         Gravity(field=3.0)
+
+
+def test_drag_numerical_partials_against_analytic_velocity_partials():
+    """ForceModel.partials (central differences) for drag: ∂a/∂v equals the analytic
+    −½ρB(|v_rel| I + v_rel v_relᵀ/|v_rel|) to 1e-6 relative; ∂a/∂r is dominated by the density
+    scale height and the co-rotation term: its radial column equals −a/H + (∂a/∂v)(−ω × x̂)
+    to 1e-4 (Vallado table band 400–450 km)."""
+    atm = Exponential()
+    drag = Drag(atm, cd=2.2, area_to_mass=0.01)
+    r = np.array([[WGS84_A + 420e3, 0.0, 0.0]])  # inside the 400–450 km band of the table
+    v = np.array([[0.0, 7.0e3, 2.5e3]])
+    dadr, dadv = drag.partials(0.0, r, v, JD)
+    from environment.atmosphere import relative_velocity
+
+    vr = relative_velocity(r, v)[0]
+    s = np.linalg.norm(vr)
+    rho = atm.density(r, JD)[0]
+    expected = -0.5 * rho * 0.022 * (s * np.eye(3) + np.outer(vr, vr) / s)
+    np.testing.assert_allclose(dadv[0], expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
+    # Radial derivative: the density falls with height (scale height H of the local band),
+    # plus the co-rotation term −ω × δr in v_rel (exact: dadv · (−ω ẑ × x̂)).
+    a = drag.acceleration(0.0, r, v, JD)[0]
+    scale_height = atm.table_km[np.searchsorted(atm.table_km[:, 0], 420.0, side="right") - 1, 2] * 1e3
+    corot = dadv[0] @ np.cross([0.0, 0.0, -EARTH_ROTATION_RATE], [1.0, 0.0, 0.0])
+    np.testing.assert_allclose(dadr[0][:, 0], -a / scale_height + corot, rtol=1e-4)
