@@ -24,13 +24,14 @@ from scipy.special import eval_legendre
 from environment import constants as c
 from environment.orbit.base import DecayError
 from environment.orbit.dsst import DSSTPropagator
-from environment.orbit.dsst_forces import Drag, ThirdBody, ZonalField
+from environment.orbit.dsst_forces import ThirdBody, ZonalField
 from environment.orbit.elements import (
     cartesian_to_equinoctial,
     equinoctial_to_cartesian,
     keplerian_to_equinoctial,
 )
 from environment.orbit.equinoctial import equinoctial_state, gauss_rates
+from environment.orbit.forces import Drag
 from environment.orbit.tle import TLE
 
 MU = c.EGM96_GM
@@ -259,13 +260,19 @@ class _Exponential:
         return self.rho0 * np.exp(-(np.linalg.norm(r, axis=-1) - self.r0) / self.h)
 
 
+def _inertial(r, v):
+    """Velocity relative to a non-rotating atmosphere."""
+    return v
+
+
 def test_drag_circular_decay_rate_equals_analytic():
     """Circular orbit, constant density, non-rotating atmosphere:
     mean da/dt = −ρ C_d (A/m) sqrt(μ a) to 1e-9 relative; e and i stay zero-rate."""
     a, rho, bc = 6.878e6, 3e-12, 0.02
-    drag = Drag(_Exponential(rho, 0.0, np.inf), bc, rotation_rate=0.0)
+    drag = Drag(_Exponential(rho, 0.0, np.inf), cd=2.0, area_to_mass=bc / 2.0, relative_velocity=_inertial)
     y0 = np.array([a, 0.0, 0.0, 0.3, 0.1, 0.5])
     prop = DSSTPropagator(y0, "2024-01-01T00:00:00Z", zonal_degree=0, drag=drag)
+    prop.model.prepare(0.0, 0.0)
     rates = prop.model.mean_rates(y0, 0.0)
     expected = -rho * bc * np.sqrt(MU * a)
     assert rates[0] == pytest.approx(expected, rel=1e-9)
@@ -278,7 +285,7 @@ def test_drag_eccentric_exponential_atmosphere_equals_king_hele_integral():
     c = a e / H (King-Hele 1964, eq. 4.5 before expansion), by scipy quad, to 1e-8 relative."""
     a, e, h_scale, rho_p, bc = 7.0e6, 0.05, 50e3, 2e-11, 0.01
     rp = a * (1 - e)
-    drag = Drag(_Exponential(rho_p, rp, h_scale), bc, rotation_rate=0.0)
+    drag = Drag(_Exponential(rho_p, rp, h_scale), cd=2.0, area_to_mass=bc / 2.0, relative_velocity=_inertial)
     y0 = np.array([a, e * np.sin(1.0), e * np.cos(1.0), 0.2, 0.1, 0.0])
     prop = DSSTPropagator(y0, "2024-01-01T00:00:00Z", zonal_degree=0, drag=drag, n_average=64)
     rate = prop.model.mean_rates(y0, 0.0)[0]
@@ -292,7 +299,7 @@ def test_drag_eccentric_exponential_atmosphere_equals_king_hele_integral():
 def test_decay_raises_decay_error_naming_the_time():
     """A 200 km orbit with heavy drag: DecayError when the mean perigee falls below 150 km,
     with .time inside the span and named in the message."""
-    drag = Drag(_Exponential(2.5e-10, c.R_EARTH + 200e3, 40e3), 0.05)
+    drag = Drag(_Exponential(2.5e-10, c.R_EARTH + 200e3, 40e3), cd=2.0, area_to_mass=0.025)
     y0 = np.array([c.R_EARTH + 200e3, 0.0, 0.0, 0.0, 0.5, 0.0])
     prop = DSSTPropagator(y0, "2024-01-01T00:00:00Z", zonal_degree=2, drag=drag, step=3600.0,
                           min_altitude=150e3)
@@ -345,5 +352,3 @@ def test_bad_input():
         DSSTPropagator([7e6, 0, 0, 0, 0, 0], epoch, integrator="euler")
     with pytest.raises(ValueError, match="finite"):
         DSSTPropagator([7e6, 0, 0, 0, 0, 0], epoch).propagate([0.0, np.nan])
-    with pytest.raises(ValueError, match="cd_area_over_mass"):
-        Drag(_Exponential(1e-12, 0, 1e4), -1.0)

@@ -33,7 +33,7 @@ from scipy.interpolate import CubicHermiteSpline, CubicSpline
 from environment import constants as c
 from environment.frames import teme_to_gcrf
 from environment.orbit.base import DecayError, EarthOrientation, Propagator
-from environment.orbit.dsst_forces import Drag, ThirdBody, ZonalField, earth_pole_gcrf
+from environment.orbit.dsst_forces import ThirdBody, ZonalField, earth_pole_gcrf
 from environment.orbit.dsst_theory import DSSTModel
 from environment.orbit.elements import cartesian_to_equinoctial
 from environment.orbit.equinoctial import equinoctial_state
@@ -70,8 +70,9 @@ class DSSTPropagator(Propagator):
     zonal_axis : {"itrf", "gcrf"} or array_like
         Symmetry axis of the zonal field: the Earth's pole at the epoch (CIP, held fixed over
         the propagation), the GCRF z axis, or a GCRF vector.
-    drag : Drag or None
-        Atmospheric drag (atmosphere model and ballistic coefficient).
+    drag : environment.orbit.forces.Drag or None
+        Atmospheric drag (any model with its ``acceleration(t, r, v, jd_utc)``), averaged
+        by quadrature with each node at its own time.
     third_bodies : sequence of {"sun", "moon"} or ThirdBody
         Point-mass third bodies (positions from environment.ephemeris for the names).
     integrator : {"rk4", "dop853"}
@@ -108,7 +109,7 @@ class DSSTPropagator(Propagator):
     native_frame = "gcrf"
 
     def __init__(self, mean_elements, epoch, *, zonal_degree: int = 6, zonal_axis="itrf",
-                 drag: Drag | None = None, third_bodies=(), integrator: str = "rk4",
+                 drag=None, third_bodies=(), integrator: str = "rk4",
                  step: float = 86400.0, rtol: float = 1e-11, atol: float = 1e-13,
                  min_altitude: float = 100e3, second_order: bool = True,
                  n_average: int = 48, n_short_periodic: int = 32,
@@ -173,6 +174,7 @@ class DSSTPropagator(Propagator):
         mu = options.get("mu", c.EGM96_GM)
         y_osc = np.array(cartesian_to_equinoctial(r, v, mu), dtype=float)
         prop = cls(y_osc, epoch, **options)
+        prop.model.prepare(0.0, 0.0)
         mean0 = prop.model.osculating_to_mean(y_osc, 0.0)
         if prop.second_order:
             mean0[0] = prop.model.energy_mean_a(mean0, r, v)
@@ -296,6 +298,7 @@ class DSSTPropagator(Propagator):
         if not np.all(np.isfinite(t)):
             raise ValueError("mean_elements: times must be finite seconds since the epoch")
         t_lo, t_hi = min(0.0, float(t.min(initial=0.0))), max(0.0, float(t.max(initial=0.0)))
+        self.model.prepare(t_lo, t_hi)
         build = self._rk4_interpolant if self.integrator == "rk4" else self._dop853_interpolant
         return build(t_lo, t_hi), t_lo, t_hi
 

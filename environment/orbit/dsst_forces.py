@@ -1,18 +1,20 @@
-"""Perturbing accelerations averaged by the DSST propagator: zonal field, drag, third bodies.
+"""Conservative perturbations in the form the DSST averaging needs: zonal field, third bodies.
 
-Each model has ``acceleration(r, v, jd_utc) -> (..., 3)`` m/s² in GCRF for positions ``r``
-(m, GCRF, shape (..., 3)), velocities ``v`` (m/s) and UTC Julian dates ``jd_utc`` of shape
-``r.shape[:-1]``. These are the *perturbations*: the central ``mu / r²`` attraction is not
-included. They are written for the semianalytic averaging (vectorised over the quadrature
-nodes of many mean orbits at once), not as a general force-model library.
+Both give the *perturbing* acceleration (no central ``mu / r²`` term) in GCRF, m/s², for
+positions of any shape (..., 3) — the quadrature nodes of many mean orbits at once. They
+differ from environment.gravity.ZonalGravity and environment.orbit.forces.ThirdBody (the
+Cowell models) in what the averaging requires: the zonal field is about a fixed axis given
+in GCRF (no Earth rotation inside a revolution) and has no central term, and the third body
+is evaluated at a position given by the caller (held at the mean-element time and
+tabulated, since one ephemeris call costs more than a whole rate evaluation). Drag is taken
+from environment.orbit.forces.Drag directly.
 
 References
 ----------
 Vallado, D. A., *Fundamentals of Astrodynamics and Applications*, 4th ed., 2013, §8.6.1
-(zonal harmonics from the gradient of the potential), §8.6.2 (drag), §8.6.3 (third body).
-Montenbruck, O., Gill, E., *Satellite Orbits*, Springer, 2000, §3.2 (Legendre recurrences),
-§3.3 (third-body acceleration with the indirect term), §3.5 (drag relative to the
-co-rotating atmosphere).
+(zonal harmonics from the gradient of the potential), §8.6.3 (third body).
+Montenbruck, O., Gill, E., *Satellite Orbits*, Springer, 2000, §3.2 (Legendre functions),
+§3.3 (third-body acceleration with the indirect term).
 Battin, R. H., *An Introduction to the Mathematics and Methods of Astrodynamics*, rev. ed.,
 1999, §8.4 (the function f(q) that keeps the third-body difference accurate).
 """
@@ -28,7 +30,7 @@ from numpy.polynomial import polynomial as P
 from environment import constants as c
 from environment.frames import gcrf_to_itrf
 
-__all__ = ["ZonalField", "Drag", "ThirdBody", "earth_pole_gcrf"]
+__all__ = ["ZonalField", "ThirdBody", "earth_pole_gcrf"]
 
 _J = {2: c.J2, 3: c.J3, 4: c.J4, 5: c.J5, 6: c.J6}
 
@@ -90,64 +92,28 @@ class ZonalField:
         r = np.asarray(r, dtype=float)
         rn = np.sqrt(r[..., 0] ** 2 + r[..., 1] ** 2 + r[..., 2] ** 2)
         rhat = r / rn[..., None]
-        s = rhat @ self.axis
-        powers = s[..., None] ** np.arange(self.degree + 1)
-        scale = self._jn * (self.radius / rn)[..., None] ** self._degrees  # J_n (Rₑ/r)ⁿ
+        s = rhat[..., 0] * self.axis[0] + rhat[..., 1] * self.axis[1] + rhat[..., 2] * self.axis[2]
+        powers = np.ones(s.shape + (self.degree + 1,))
+        powers[..., 1:] = s[..., None]
+        powers = np.cumprod(powers, axis=-1)  # s^0 … s^degree
+        ratio = np.empty(s.shape + (self.degree - 1,))
+        ratio[...] = (self.radius / rn)[..., None]
+        scale = self._jn * np.cumprod(ratio, axis=-1) * (self.radius / rn)[..., None]  # J_n (Rₑ/r)ⁿ
         return rn, rhat, powers, scale
 
     def potential(self, r) -> np.ndarray:
         """Perturbing potential R = −Σ mu J_n Rₑⁿ / rⁿ⁺¹ P_n(s) (m²/s², a = ∇R) at ``r`` (m)."""
         rn, _, powers, scale = self._terms(r)
-        return -self.mu / rn * np.sum(scale * (powers @ self._p_tab), axis=-1)
+        return -self.mu / rn * np.einsum("...n,...k,kn->...", scale, powers, self._p_tab)
 
     def acceleration(self, r, v=None, jd_utc=None) -> np.ndarray:
         """Zonal perturbing acceleration (m/s², GCRF) at positions ``r`` (m, GCRF)."""
         rn, rhat, powers, scale = self._terms(r)
         k = self.mu / (rn * rn)
-        coef_r = k * np.sum(scale * (powers @ self._radial_tab), axis=-1)
-        coef_u = k * np.sum(scale * (powers @ self._axis_tab), axis=-1)
+        # einsum, not BLAS: these are many tiny products
+        coef_r = k * np.einsum("...n,...k,kn->...", scale, powers, self._radial_tab)
+        coef_u = k * np.einsum("...n,...k,kn->...", scale, powers, self._axis_tab)
         return coef_r[..., None] * rhat + coef_u[..., None] * self.axis
-
-
-class Drag:
-    """Atmospheric drag −½ ρ (C_d A / m) |v_rel| v_rel relative to a co-rotating atmosphere.
-
-    Parameters
-    ----------
-    atmosphere : object
-        Any model with ``density(r_gcrf (N, 3) m, jd_utc (N,)) -> (N,)`` kg/m³ (the classes of
-        environment.atmosphere).
-    cd_area_over_mass : float
-        Ballistic coefficient C_d · A / m, m²/kg (> 0).
-    rotation_rate : float
-        Angular rate of the atmosphere about ``axis``, rad/s (Earth's by default; 0 for a
-        non-rotating atmosphere).
-    axis : array_like, shape (3,)
-        Rotation axis in GCRF (the GCRF pole by default).
-    """
-
-    def __init__(self, atmosphere, cd_area_over_mass: float,
-                 rotation_rate: float = c.EARTH_ROTATION_RATE, axis=(0.0, 0.0, 1.0)):
-        if not hasattr(atmosphere, "density"):
-            raise TypeError(f"Drag: atmosphere {atmosphere!r} has no density(r_gcrf, jd_utc) method")
-        if not (np.isfinite(cd_area_over_mass) and cd_area_over_mass > 0.0):
-            raise ValueError(f"Drag: cd_area_over_mass={cd_area_over_mass!r} must be positive (m^2/kg)")
-        self.atmosphere = atmosphere
-        self.cd_area_over_mass = float(cd_area_over_mass)
-        u = np.asarray(axis, dtype=float)
-        self.omega = float(rotation_rate) * u / np.linalg.norm(u)
-
-    def acceleration(self, r, v, jd_utc) -> np.ndarray:
-        """Drag acceleration (m/s², GCRF) at positions ``r`` (m) and velocities ``v`` (m/s)."""
-        r = np.asarray(r, dtype=float)
-        shape = r.shape[:-1]
-        v_rel = np.asarray(v, dtype=float) - np.cross(self.omega, r)
-        rho = np.asarray(
-            self.atmosphere.density(r.reshape(-1, 3), np.broadcast_to(jd_utc, shape).reshape(-1)),
-            dtype=float,
-        ).reshape(shape)
-        speed = np.linalg.norm(v_rel, axis=-1)
-        return (-0.5 * self.cd_area_over_mass * rho * speed)[..., None] * v_rel
 
 
 class ThirdBody:

@@ -41,7 +41,10 @@ Trefethen, L. N., Weideman, J. A. C., "The exponentially convergent trapezoidal 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from environment.orbit.base import DecayError
 from environment.orbit.dsst_forces import ZonalField
@@ -70,9 +73,13 @@ class DSSTModel:
     zonal : ZonalField or None
         Zonal harmonics (averaged, and the source of the short-periodic terms).
     forces : sequence
-        Other perturbations with ``acceleration(r, v, jd_utc)`` (drag, …).
+        Non-conservative perturbations with the interface of environment.orbit.forces,
+        ``acceleration(t, r (N, 3), v (N, 3), jd_utc (N,)) -> (N, 3)`` (e.g. its ``Drag``);
+        evaluated at every node at the node's own time.
     third_bodies : sequence of ThirdBody
-        Point-mass bodies; their position is taken at the mean-element time.
+        Point-mass bodies; their position is taken at the mean-element time, from a table
+        built by :meth:`prepare` (the ephemeris costs ~0.1 ms a call, far more than the
+        rest of a rate evaluation).
     n_average : int
         Quadrature nodes of the averaging (≥ 8).
     n_short_periodic : int
@@ -91,18 +98,34 @@ class DSSTModel:
         self.forces = tuple(forces)
         self.third_bodies = tuple(third_bodies)
         self._big_f = TWO_PI * np.arange(int(n_average)) / int(n_average)
+        self._body_tables: list = []
         self._sp_offsets = TWO_PI * np.arange(int(n_short_periodic)) / int(n_short_periodic)
 
     # ---------------------------------------------------------------------------------
+    def prepare(self, t_lo: float, t_hi: float, spacing: float = 3600.0) -> None:
+        """Tabulate the third-body positions over [t_lo, t_hi] s (cubic splines with nodes
+        ``spacing`` s apart, one more beyond each end; Moon error < 1 cm for 1 h)."""
+        self._body_tables = []
+        if not self.third_bodies:
+            return
+        n = max(4, math.ceil((t_hi - t_lo) / spacing) + 3)
+        grid = np.linspace(t_lo - spacing, t_hi + spacing, n)
+        jd = self.epoch.jd_utc(grid)
+        for body in self.third_bodies:
+            table = CubicSpline(grid, np.asarray(body.position(jd), dtype=float), axis=0)
+            self._body_tables.append((body, table, grid[0], grid[-1]))
+
     def _accelerations(self, r, v, t_nodes, t_mean) -> np.ndarray:
         """Sum of the perturbing accelerations at the nodes (…, M, 3)."""
         acc = np.zeros_like(r)
         if self.zonal is not None:
             acc += self.zonal.acceleration(r)
         if self.forces:
-            jd_nodes = self.epoch.jd_utc(t_nodes)
+            jd_nodes = self.epoch.jd_utc(t_nodes).reshape(-1)
+            r_flat, v_flat = r.reshape(-1, 3), v.reshape(-1, 3)
+            t_flat = t_nodes.reshape(-1)
             for force in self.forces:
-                acc += force.acceleration(r, v, jd_nodes)
+                acc += np.asarray(force.acceleration(t_flat, r_flat, v_flat, jd_nodes)).reshape(r.shape)
         return acc + self._third_body_acceleration(r, t_mean)
 
     def mean_rates(self, y, t) -> np.ndarray:
@@ -140,11 +163,16 @@ class DSSTModel:
     def _third_body_acceleration(self, r, t) -> np.ndarray:
         """Third-body perturbations at nodes r (…, M, 3), bodies at the mean time t (…)."""
         acc = np.zeros_like(r)
-        if self.third_bodies:
-            jd = self.epoch.jd_utc(t)
-            for body in self.third_bodies:
-                s = np.asarray(body.position(jd), dtype=float)[..., None, :]
-                acc += body.acceleration(r, None, jd, body_position=s)
+        if not self.third_bodies:
+            return acc
+        t = np.asarray(t, dtype=float)
+        if len(self._body_tables) != len(self.third_bodies):
+            raise RuntimeError("DSSTModel.prepare(t_lo, t_hi) must be called before using third bodies")
+        for body, table, lo, hi in self._body_tables:
+            if np.any((t < lo) | (t > hi)):
+                raise RuntimeError(f"DSSTModel: t outside the prepared span [{lo}, {hi}] s")
+            s = table(t)[..., None, :]
+            acc += body.acceleration(r, None, None, body_position=s)
         return acc
 
     def _sample(self, y, t, zonal_only: bool):
