@@ -121,6 +121,21 @@ def test_third_body_battin_form_equals_direct_formula():
     np.testing.assert_allclose(body.acceleration(r, None, 2451545.0), direct, rtol=1e-9)
 
 
+def test_third_body_potential_gradient_is_acceleration():
+    """ThirdBody.potential: its central-difference gradient (1 km steps) equals
+    acceleration() to 1e-6 relative (Sun and Moon distances)."""
+    rng = np.random.default_rng(5)
+    for mu, dist in ((c.MU_SUN, 1.5e11), (c.MU_MOON, 3.8e8)):
+        s = np.array([0.6, -0.64, 0.48]) * dist
+        body = ThirdBody(mu, lambda jd, s=s: s)
+        r = rng.normal(size=(5, 3)) * 4e6
+        h = 1e3  # the potential is nearly quadratic in r: large steps, small rounding
+        grad = np.stack([(body.potential(r + h * e, s) - body.potential(r - h * e, s)) / (2 * h)
+                         for e in np.eye(3)], -1)
+        acc = body.acceleration(r, None, None, body_position=s)
+        np.testing.assert_allclose(grad, acc, rtol=0, atol=1e-6 * np.abs(acc).max())
+
+
 # --- zonal propagation -----------------------------------------------------------------------
 def _sgp4_state(tle):
     """SGP4 state of the TLE at its epoch, GCRF (m, m/s)."""
@@ -335,6 +350,51 @@ def test_third_body_averaging_follows_numerical_reference():
     err_kepler = np.linalg.norm(kepler.propagate(t)[0] - ref(t)[:3].T, axis=1).max()
     assert err < 5.0
     assert err_kepler > 100.0
+
+
+# --- against CowellPropagator (environment.orbit.cowell, gravity-cowell branch) ------------------
+def _cowell(tle, forces, t):
+    from environment.orbit.cowell import CowellPropagator
+
+    r0, v0 = _sgp4_state(tle)
+    return CowellPropagator(r0, v0, tle.epoch, forces=forces, rtol=1e-10, atol=1e-4).propagate(t)[0]
+
+
+@pytest.mark.slow
+def test_orsted_zonal_sun_moon_against_cowell():
+    """Ørsted, one day: DSST (J2–J6 about the Earth's pole of the epoch, Sun and Moon of
+    environment.ephemeris) within 50 m of Cowell (ZonalGravity(6) in ITRF, forces.ThirdBody
+    Sun and Moon; DOP853 rtol 1e-10). Measured 24 m; DSST without the third bodies: 68 m."""
+    from environment.gravity import ZonalGravity
+    from environment.orbit.forces import Gravity
+    from environment.orbit.forces import ThirdBody as CowellThirdBody
+
+    tle = TLE.from_lines(*ORSTED)
+    t = np.arange(0.0, 86400.0 + 1.0, 300.0)
+    ref = _cowell(tle, [Gravity(ZonalGravity(6)), CowellThirdBody("sun"), CowellThirdBody("moon")], t)
+    prop = DSSTPropagator.from_tle(tle, zonal_axis="itrf", third_bodies=("sun", "moon"))
+    assert np.linalg.norm(prop.propagate(t)[0] - ref, axis=1).max() < 50.0
+    no_bodies = DSSTPropagator.from_tle(tle, zonal_axis="itrf")
+    assert np.linalg.norm(no_bodies.propagate(t)[0] - ref, axis=1).max() > 55.0
+
+
+@pytest.mark.slow
+def test_orsted_zonal_drag_against_cowell():
+    """Ørsted, one day, J2–J6 + Harris–Priester drag (C_d 2.2, A/m 0.02 m²/kg, co-rotating):
+    DSST within 100 m of Cowell with the same forces (measured 52 m; without drag DSST is
+    1.2 km off)."""
+    from environment.atmosphere import HarrisPriester
+    from environment.gravity import ZonalGravity
+    from environment.orbit.forces import Gravity
+
+    tle = TLE.from_lines(*ORSTED)
+    t = np.arange(0.0, 86400.0 + 1.0, 300.0)
+    drag = Drag(HarrisPriester(), cd=2.2, area_to_mass=0.02)
+    ref = _cowell(tle, [Gravity(ZonalGravity(6)), drag], t)
+    prop = DSSTPropagator.from_tle(tle, zonal_axis="itrf", drag=drag)
+    assert np.linalg.norm(prop.propagate(t)[0] - ref, axis=1).max() < 100.0
+    no_drag = DSSTPropagator.from_tle(tle, zonal_axis="itrf")
+    assert np.linalg.norm(no_drag.propagate(t)[0] - ref, axis=1).max() > 1e3
 
 
 # --- bad input ----------------------------------------------------------------------------------

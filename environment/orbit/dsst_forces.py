@@ -172,5 +172,17 @@ class ThirdBody:
         fq = q * (3.0 + 3.0 * q + q * q) / (1.0 + (1.0 + q) ** 1.5)
         return (-self.mu / dn**3)[..., None] * (r + fq[..., None] * s)
 
+    def potential(self, r, body_position) -> np.ndarray:
+        """Tidal (perturbing) potential mu_b [1/|s − r| − 1/|s| − r·s/|s|³], m²/s², whose
+        gradient is :meth:`acceleration`; the constant mu_b/|s| is removed and
+        1/|s − r| − 1/|s| is written as (2 r·s − r²)/(|s||s − r|(|s| + |s − r|))."""
+        r = np.asarray(r, dtype=float)
+        s = np.asarray(body_position, dtype=float)
+        sn = np.linalg.norm(s, axis=-1)
+        dn = np.linalg.norm(s - r, axis=-1)
+        rs = np.einsum("...i,...i->...", r, s)
+        rr = np.einsum("...i,...i->...", r, r)
+        return self.mu * ((2.0 * rs - rr) / (sn * dn * (sn + dn)) - rs / sn**3)
+
     def __repr__(self) -> str:
         return f"ThirdBody({self.name}, mu={self.mu:.6e})"

@@ -271,23 +271,34 @@ class DSSTModel:
         out[..., 5] += n_osc.mean(axis=-1) - np.sqrt(self.mu / a**3)
         return out
 
-    def energy_mean_a(self, y_mean, r, v) -> np.ndarray:
-        """Second-order mean semi-major axis (m) from the energy of the state (r, v).
+    def _potential(self, r, t) -> np.ndarray:
+        """Conservative perturbing potential (zonal + third bodies at the time t), m²/s²."""
+        total = self.zonal.potential(r)
+        if self.third_bodies:
+            self._third_body_acceleration(r[..., None, :], t)  # checks the prepared span
+            for body, table, _, _ in self._body_tables:
+                total = total + body.potential(r, table(t))
+        return total
+
+    def energy_mean_a(self, y_mean, r, v, t=0.0) -> np.ndarray:
+        """Second-order mean semi-major axis (m) from the energy of the state (r, v) at t.
 
         For the (static, axisymmetric) zonal field the energy E = v²/2 − mu/r − R(r) is a
         constant and, averaged over the mean longitude, −(mu/2)⟨1/a_osc⟩ = E + ⟨R⟩ with
         ⟨1/a_osc⟩ = 1/ā + ⟨η_a²⟩/ā³ (⟨η_a⟩ = 0 at first and second order). ⟨R⟩ and ⟨η_a²⟩
         are taken on the first-order osculating orbit of ``y_mean``. This fixes the J2²
         part of ā that the first-order inverse leaves (≈ 10 m in LEO, 1.5 km/day along-track).
+        The third bodies' tidal potentials (bodies held at t, as in the averaging) are part
+        of R, so their short-periodic a (≈ 1 m in LEO) stays out of ā.
         """
         y_mean = np.asarray(y_mean, dtype=float)
         a = y_mean[..., 0]
         if self.zonal is None:
             return a
-        energy = 0.5 * np.sum(v * v, axis=-1) - self.mu / np.linalg.norm(r, axis=-1) - self.zonal.potential(r)
+        energy = 0.5 * np.sum(v * v, axis=-1) - self.mu / np.linalg.norm(r, axis=-1) - self._potential(r, t)
         eta, el, _ = self._zonal_eta_at_samples(y_mean)
         r_osc, _ = equinoctial_state(el + eta, self.mu)
-        mean_r = self.zonal.potential(r_osc).mean(axis=-1)
+        mean_r = self._potential(r_osc, t).mean(axis=-1)
         inv_a = -2.0 * (energy + mean_r) / self.mu - (eta[..., 0] ** 2).mean(axis=-1) / a**3
         return 1.0 / inv_a
 
