@@ -5,3 +5,7 @@ from environment.orbit.base import DecayError, EarthOrientation, Propagator
 from environment.orbit.tle import TLE, TLEError
 
 __all__ = ["TLE", "TLEError", "DecayError", "EarthOrientation", "Propagator"]
+
+from environment.orbit.dsst import DSSTPropagator  # noqa: E402
+
+__all__ += ["DSSTPropagator"]

@@ -41,7 +41,7 @@ from environment.time import Epoch
 
 __all__ = ["DSSTPropagator"]
 
-_INTEGRATORS = ("rk4", "dop853")
+_INTEGRATORS = ("rk4", "adams4", "dop853")
 
 
 def _third_body(spec) -> ThirdBody:
@@ -75,9 +75,11 @@ class DSSTPropagator(Propagator):
         by quadrature with each node at its own time.
     third_bodies : sequence of {"sun", "moon"} or ThirdBody
         Point-mass third bodies (positions from environment.ephemeris for the names).
-    integrator : {"rk4", "dop853"}
-        Fixed-step RK4 with ``step`` (s) and Hermite interpolation, or scipy's adaptive DOP853
-        (``rtol``, ``atol``; ``step`` is then the largest step) with its dense output.
+    integrator : {"rk4", "adams4", "dop853"}
+        Fixed-step RK4 with ``step`` (s), or fixed-step Adams–Bashforth–Moulton 4 (PECE, half
+        the rate evaluations of RK4), both with cubic Hermite interpolation of the mean
+        elements; or scipy's adaptive DOP853 (``rtol``, ``atol``; ``step`` is then the largest
+        step) with its dense output.
     step : float
         Integration step, s (default one day).
     rtol, atol : float
@@ -223,8 +225,20 @@ class DSSTPropagator(Propagator):
             f"at t={t_dec:.1f} s ({self.epoch.isoformat(t_dec, 0)})", t_dec
         )
 
-    def _rk4_branch(self, t_end: float):
-        """Nodes, mean elements and rates of RK4 from 0 to t_end (either sign, non-zero)."""
+    def _node_rates(self, t, y):
+        """Rates at a node and the second-order part held over the step that starts there."""
+        s2 = self.model.second_order_rates(y) if self.second_order else 0.0
+        return self.model.mean_rates(y, t) + s2, s2
+
+    def _fixed_step_branch(self, t_end: float):
+        """Nodes, mean elements and rates of the fixed-step integrator from 0 to t_end.
+
+        RK4, or Adams–Bashforth–Moulton of order 4 in PECE form (two rate evaluations a step)
+        started by three RK4 steps; the shortened last step is an RK4 step. The
+        second-order rates (a J2² correction) are evaluated once per node and, inside a step,
+        extrapolated linearly from the last two nodes (holding them constant would integrate
+        their slow ω-dependent variation with Euler's first-order error: kilometres a year).
+        """
         # nodes at whole steps from the epoch (so results do not depend on the span asked
         # for), the last one shortened to end at t_end
         whole = np.arange(0.0, abs(t_end), self.step) * np.sign(t_end)
@@ -233,25 +247,35 @@ class DSSTPropagator(Propagator):
         ys = np.empty((n + 1, 6))
         ds = np.empty((n + 1, 6))
         ys[0] = self.mean0
+        adams = self.integrator == "adams4"
+        rates = self.model.mean_rates
         with np.errstate(invalid="ignore"):
+            ds[0], s2 = self._node_rates(ts[0], ys[0])
+            slope = 0.0 * s2  # d(second-order rates)/dt, from the last two nodes
             for i in range(n):
                 h = ts[i + 1] - ts[i]
                 t, y = ts[i], ys[i]
-                # the second-order rates (a J2² correction) are held over the step
-                s2 = self.model.second_order_rates(y) if self.second_order else 0.0
-                k1 = self.model.mean_rates(y, t) + s2
-                ds[i] = k1
-                k2 = self.model.mean_rates(y + 0.5 * h * k1, t + 0.5 * h) + s2
-                k3 = self.model.mean_rates(y + 0.5 * h * k2, t + 0.5 * h) + s2
-                k4 = self.model.mean_rates(y + h * k3, t + h) + s2
-                ys[i + 1] = y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                if not self._perigee_altitude(ys[i + 1]) > self.min_altitude:
-                    self._decay(t, y, ts[i + 1], ys[i + 1])
-            ds[n] = self._rates(ts[n], ys[n])
+                s2_mid, s2_end = s2 + 0.5 * h * slope, s2 + h * slope
+                if adams and i >= 3 and abs(abs(h) - self.step) <= 1e-9 * self.step:
+                    f0, f1, f2, f3 = ds[i], ds[i - 1], ds[i - 2], ds[i - 3]
+                    y_pred = y + h / 24.0 * (55.0 * f0 - 59.0 * f1 + 37.0 * f2 - 9.0 * f3)
+                    f_pred = rates(y_pred, t + h) + s2_end
+                    y_new = y + h / 24.0 * (9.0 * f_pred + 19.0 * f0 - 5.0 * f1 + f2)
+                else:
+                    k1 = ds[i]
+                    k2 = rates(y + 0.5 * h * k1, t + 0.5 * h) + s2_mid
+                    k3 = rates(y + 0.5 * h * k2, t + 0.5 * h) + s2_mid
+                    k4 = rates(y + h * k3, t + h) + s2_end
+                    y_new = y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                ys[i + 1] = y_new
+                if not self._perigee_altitude(y_new) > self.min_altitude:
+                    self._decay(t, y, ts[i + 1], y_new)
+                ds[i + 1], s2_new = self._node_rates(ts[i + 1], y_new)
+                slope, s2 = (s2_new - s2) / h, s2_new
         return ts, ys, ds
 
-    def _rk4_interpolant(self, t_lo: float, t_hi: float):
-        parts = [self._rk4_branch(t) for t in (t_lo, t_hi) if t != 0.0]
+    def _fixed_step_interpolant(self, t_lo: float, t_hi: float):
+        parts = [self._fixed_step_branch(t) for t in (t_lo, t_hi) if t != 0.0]
         if not parts:
             return lambda t: np.broadcast_to(self.mean0, np.shape(t) + (6,)).copy()
         ts = np.concatenate([p[0] for p in parts])
@@ -299,7 +323,7 @@ class DSSTPropagator(Propagator):
             raise ValueError("mean_elements: times must be finite seconds since the epoch")
         t_lo, t_hi = min(0.0, float(t.min(initial=0.0))), max(0.0, float(t.max(initial=0.0)))
         self.model.prepare(t_lo, t_hi)
-        build = self._rk4_interpolant if self.integrator == "rk4" else self._dop853_interpolant
+        build = self._dop853_interpolant if self.integrator == "dop853" else self._fixed_step_interpolant
         return build(t_lo, t_hi), t_lo, t_hi
 
     def mean_elements(self, t) -> np.ndarray:

@@ -88,32 +88,55 @@ class ZonalField:
             axis_tab[row, :n] = -dpn
         self._p_tab, self._radial_tab, self._axis_tab = p_tab.T, radial_tab.T, axis_tab.T
 
-    def _terms(self, r):
-        r = np.asarray(r, dtype=float)
-        rn = np.sqrt(r[..., 0] ** 2 + r[..., 1] ** 2 + r[..., 2] ** 2)
-        rhat = r / rn[..., None]
-        s = rhat[..., 0] * self.axis[0] + rhat[..., 1] * self.axis[1] + rhat[..., 2] * self.axis[2]
+    def _terms(self, rn, s):
+        """Powers s^0…s^degree and J_n (Rₑ/r)ⁿ for n = 2…degree."""
         powers = np.ones(s.shape + (self.degree + 1,))
         powers[..., 1:] = s[..., None]
-        powers = np.cumprod(powers, axis=-1)  # s^0 … s^degree
+        powers = np.cumprod(powers, axis=-1)
         ratio = np.empty(s.shape + (self.degree - 1,))
         ratio[...] = (self.radius / rn)[..., None]
-        scale = self._jn * np.cumprod(ratio, axis=-1) * (self.radius / rn)[..., None]  # J_n (Rₑ/r)ⁿ
-        return rn, rhat, powers, scale
+        scale = self._jn * np.cumprod(ratio, axis=-1) * (self.radius / rn)[..., None]
+        return powers, scale
 
-    def potential(self, r) -> np.ndarray:
-        """Perturbing potential R = −Σ mu J_n Rₑⁿ / rⁿ⁺¹ P_n(s) (m²/s², a = ∇R) at ``r`` (m)."""
-        rn, _, powers, scale = self._terms(r)
-        return -self.mu / rn * np.einsum("...n,...k,kn->...", scale, powers, self._p_tab)
-
-    def acceleration(self, r, v=None, jd_utc=None) -> np.ndarray:
-        """Zonal perturbing acceleration (m/s², GCRF) at positions ``r`` (m, GCRF)."""
-        rn, rhat, powers, scale = self._terms(r)
+    def _radial_axial(self, rn, s):
+        """Coefficients of r̂ and u in the acceleration (m/s²)."""
+        powers, scale = self._terms(rn, s)
         k = self.mu / (rn * rn)
         # einsum, not BLAS: these are many tiny products
         coef_r = k * np.einsum("...n,...k,kn->...", scale, powers, self._radial_tab)
         coef_u = k * np.einsum("...n,...k,kn->...", scale, powers, self._axis_tab)
+        return coef_r, coef_u
+
+    @staticmethod
+    def _norm(r):
+        return np.sqrt(r[..., 0] ** 2 + r[..., 1] ** 2 + r[..., 2] ** 2)
+
+    def potential(self, r) -> np.ndarray:
+        """Perturbing potential R = −Σ mu J_n Rₑⁿ / rⁿ⁺¹ P_n(s) (m²/s², a = ∇R) at ``r`` (m)."""
+        r = np.asarray(r, dtype=float)
+        rn = self._norm(r)
+        powers, scale = self._terms(rn, (r @ self.axis) / rn)
+        return -self.mu / rn * np.einsum("...n,...k,kn->...", scale, powers, self._p_tab)
+
+    def acceleration(self, r, v=None, jd_utc=None) -> np.ndarray:
+        """Zonal perturbing acceleration (m/s², GCRF) at positions ``r`` (m, GCRF)."""
+        r = np.asarray(r, dtype=float)
+        rn = self._norm(r)
+        rhat = r / rn[..., None]
+        s = rhat[..., 0] * self.axis[0] + rhat[..., 1] * self.axis[1] + rhat[..., 2] * self.axis[2]
+        coef_r, coef_u = self._radial_axial(rn, s)
         return coef_r[..., None] * rhat + coef_u[..., None] * self.axis
+
+    def acceleration_in_frame(self, x, y, u_f, u_g, u_w):
+        """The acceleration along f, g, w of an equinoctial frame, at r = X f + Y g.
+
+        ``u_f, u_g, u_w`` are the components of the axis on f, g, w (broadcastable to x);
+        returns (a·f, a·g, a·w), m/s². Same field as :meth:`acceleration`, without leaving
+        the orbit plane's coordinates (the DSST quadrature's fast path).
+        """
+        rn = np.hypot(x, y)
+        coef_r, coef_u = self._radial_axial(rn, (x * u_f + y * u_g) / rn)
+        return coef_r * x / rn + coef_u * u_f, coef_r * y / rn + coef_u * u_g, coef_u * u_w
 
 
 class ThirdBody:

@@ -52,13 +52,18 @@ from environment.orbit.equinoctial import (
     eccentric_longitude,
     equinoctial_state,
     frame_vectors,
-    gauss_rates,
+    gauss_rates_in_frame,
+    in_plane_state,
 )
 from environment.time import Epoch
 
 __all__ = ["DSSTModel"]
 
 TWO_PI = 2.0 * np.pi
+
+
+def _dot(x, y):
+    return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1] + x[..., 2] * y[..., 2]
 
 
 class DSSTModel:
@@ -98,6 +103,7 @@ class DSSTModel:
         self.forces = tuple(forces)
         self.third_bodies = tuple(third_bodies)
         self._big_f = TWO_PI * np.arange(int(n_average)) / int(n_average)
+        self._sin_f, self._cos_f = np.sin(self._big_f), np.cos(self._big_f)
         self._body_tables: list = []
         self._sp_offsets = TWO_PI * np.arange(int(n_short_periodic)) / int(n_short_periodic)
 
@@ -115,18 +121,33 @@ class DSSTModel:
             table = CubicSpline(grid, np.asarray(body.position(jd), dtype=float), axis=0)
             self._body_tables.append((body, table, grid[0], grid[-1]))
 
-    def _accelerations(self, r, v, t_nodes, t_mean) -> np.ndarray:
-        """Sum of the perturbing accelerations at the nodes (…, M, 3)."""
-        acc = np.zeros_like(r)
+    def _rates_at(self, el, big_f, frame, t_nodes, t_mean, forces: bool, bodies: bool) -> np.ndarray:
+        """Gauss rates (…, M, 6) of the perturbations at the sample elements ``el`` (…, M, 6)
+        with eccentric longitudes ``big_f`` (…, M) and frame (f, g, w) broadcastable to
+        (…, M, 3): the zonal field in the orbit-plane coordinates, the others (``forces``:
+        drag etc. at the node times, ``bodies``: third bodies at the mean time) in GCRF."""
+        x, y, xd, yd = in_plane_state(el, big_f, self.mu)
+        f, g, w = frame
+        d_f, d_g, d_w = np.zeros_like(x), np.zeros_like(x), np.zeros_like(x)
         if self.zonal is not None:
-            acc += self.zonal.acceleration(r)
-        if self.forces:
-            jd_nodes = self.epoch.jd_utc(t_nodes).reshape(-1)
-            r_flat, v_flat = r.reshape(-1, 3), v.reshape(-1, 3)
-            t_flat = t_nodes.reshape(-1)
-            for force in self.forces:
-                acc += np.asarray(force.acceleration(t_flat, r_flat, v_flat, jd_nodes)).reshape(r.shape)
-        return acc + self._third_body_acceleration(r, t_mean)
+            u = self.zonal.axis
+            u_f, u_g, u_w = (e[..., 0] * u[0] + e[..., 1] * u[1] + e[..., 2] * u[2] for e in frame)
+            d_f, d_g, d_w = self.zonal.acceleration_in_frame(x, y, u_f, u_g, u_w)
+        if (forces and self.forces) or (bodies and self.third_bodies):
+            r = x[..., None] * f + y[..., None] * g
+            v = xd[..., None] * f + yd[..., None] * g
+            acc = np.zeros_like(r)
+            if forces and self.forces:
+                jd_nodes = self.epoch.jd_utc(t_nodes).reshape(-1)
+                r_flat, v_flat, t_flat = r.reshape(-1, 3), v.reshape(-1, 3), t_nodes.reshape(-1)
+                for force in self.forces:
+                    acc += np.asarray(force.acceleration(t_flat, r_flat, v_flat, jd_nodes)).reshape(r.shape)
+            if bodies:
+                acc += self._third_body_acceleration(r, t_mean)
+            d_f = d_f + _dot(acc, f)
+            d_g = d_g + _dot(acc, g)
+            d_w = d_w + _dot(acc, w)
+        return gauss_rates_in_frame(el, x, y, xd, yd, d_f, d_g, d_w, self.mu)
 
     def mean_rates(self, y, t) -> np.ndarray:
         """d y/dt of the mean elements ``y`` (…, 6) at ``t`` (…) s since the epoch.
@@ -138,23 +159,21 @@ class DSSTModel:
         t = np.asarray(t, dtype=float)
         a, h, k = y[..., 0], y[..., 1], y[..., 2]
         e2 = h * h + k * k
-        if np.any(~(a > 0.0)) or np.any(~(e2 < 1.0)):
+        if not np.all((a > 0.0) & (e2 < 1.0)):
             bad = float(np.broadcast_to(t, a.shape).flat[int(np.argmax(~((a > 0) & (e2 < 1))))])
             raise DecayError(f"DSST: mean orbit is no longer elliptic (a, e) at t={bad!r} s", bad)
         n = np.sqrt(self.mu / a**3)
         big_f = np.broadcast_to(self._big_f, y.shape[:-1] + self._big_f.shape)
-        sf, cf = np.sin(big_f), np.cos(big_f)
+        sf, cf = self._sin_f, self._cos_f
         lam_nodes = big_f + h[..., None] * cf - k[..., None] * sf
         el = np.repeat(y[..., None, :], big_f.shape[-1], axis=-2)
         el[..., 5] = lam_nodes
         frame = tuple(x[..., None, :] for x in frame_vectors(y[..., 3], y[..., 4]))
-        r, v = equinoctial_state(el, self.mu, big_f, frame)
         t_nodes = None
         if self.forces:  # node times: drag needs where the Earth and Sun are at each node
             dlam = np.remainder(lam_nodes - y[..., 5:6] + np.pi, TWO_PI) - np.pi
             t_nodes = t[..., None] + dlam / n[..., None]
-        acc = self._accelerations(r, v, t_nodes, t)
-        rates = gauss_rates(el, r, v, acc, self.mu, frame)
+        rates = self._rates_at(el, big_f, frame, t_nodes, t, forces=True, bodies=True)
         weight = (1.0 - k[..., None] * cf - h[..., None] * sf) / big_f.shape[-1]
         mean = np.einsum("...m,...mj->...j", weight, rates)
         mean[..., 5] += n
@@ -186,11 +205,7 @@ class DSSTModel:
         """Gauss rates (…, M, 6) of the zonal field (and third bodies) at elements (…, M, 6)."""
         big_f = eccentric_longitude(el[..., 5], el[..., 1], el[..., 2])
         frame = frame_vectors(el[..., 3], el[..., 4])
-        r, v = equinoctial_state(el, self.mu, big_f, frame)
-        acc = np.zeros_like(r) if zonal_only else self._third_body_acceleration(r, t)
-        if self.zonal is not None:
-            acc += self.zonal.acceleration(r)
-        return gauss_rates(el, r, v, acc, self.mu, frame)
+        return self._rates_at(el, big_f, frame, None, t, forces=False, bodies=not zonal_only)
 
     def _eta_coefficients(self, rates, a) -> np.ndarray:
         """Fourier coefficients (…, J, 6) of η in e^{ij(λ − λ̄)}, j = 1 … M/2 − 1, from the

@@ -32,8 +32,10 @@ import numpy as np
 __all__ = [
     "frame_vectors",
     "eccentric_longitude",
+    "in_plane_state",
     "equinoctial_state",
     "gauss_rates",
+    "gauss_rates_in_frame",
 ]
 
 
@@ -46,10 +48,17 @@ def frame_vectors(p, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
     c = 1.0 + p * p + q * q
-    f = np.stack([1.0 - p * p + q * q, 2.0 * p * q, -2.0 * p], axis=-1) / c[..., None]
-    g = np.stack([2.0 * p * q, 1.0 + p * p - q * q, 2.0 * q], axis=-1) / c[..., None]
-    w = np.stack([2.0 * p, -2.0 * q, 1.0 - p * p - q * q], axis=-1) / c[..., None]
-    return f, g, w
+    out = np.empty(p.shape + (3, 3))
+    out[..., 0, 0] = 1.0 - p * p + q * q
+    out[..., 0, 1] = out[..., 1, 0] = 2.0 * p * q
+    out[..., 0, 2] = -2.0 * p
+    out[..., 1, 1] = 1.0 + p * p - q * q
+    out[..., 1, 2] = 2.0 * q
+    out[..., 2, 0] = 2.0 * p
+    out[..., 2, 1] = -2.0 * q
+    out[..., 2, 2] = 1.0 - p * p - q * q
+    out /= c[..., None, None]
+    return out[..., 0, :], out[..., 1, :], out[..., 2, :]
 
 
 def eccentric_longitude(lam, h, k, tol: float = 1e-14, max_iter: int = 30) -> np.ndarray:
@@ -73,8 +82,9 @@ def eccentric_longitude(lam, h, k, tol: float = 1e-14, max_iter: int = 30) -> np
     return big_f + turns
 
 
-def _in_plane(el: np.ndarray, big_f: np.ndarray, mu: float):
-    """In-plane coordinates X, Y and velocities Xdot, Ydot at eccentric longitude F."""
+def in_plane_state(el: np.ndarray, big_f: np.ndarray, mu: float):
+    """In-plane coordinates X, Y (m) and velocities Ẋ, Ẏ (m/s) along f and g at the
+    eccentric longitude F (Broucke & Cefola 1972): r = X f + Y g, v = Ẋ f + Ẏ g."""
     a, h, k = el[..., 0], el[..., 1], el[..., 2]
     b = np.sqrt(1.0 - h * h - k * k)
     beta = 1.0 / (1.0 + b)
@@ -110,7 +120,7 @@ def equinoctial_state(el, mu: float, big_f=None, frame=None) -> tuple[np.ndarray
     el = np.asarray(el, dtype=float)
     if big_f is None:
         big_f = eccentric_longitude(el[..., 5], el[..., 1], el[..., 2])
-    x, y, xd, yd = _in_plane(el, big_f, mu)
+    x, y, xd, yd = in_plane_state(el, big_f, mu)
     f, g, _ = frame_vectors(el[..., 3], el[..., 4]) if frame is None else frame
     r = x[..., None] * f + y[..., None] * g
     v = xd[..., None] * f + yd[..., None] * g
@@ -160,15 +170,21 @@ def gauss_rates(el, r, v, accel, mu: float, frame=None) -> np.ndarray:
     and β = 1/(1 + B): finite at e = 0, where Λ_h = 2 cos L, Λ_k = −2 sin L.
     """
     el = np.asarray(el, dtype=float)
-    a, h, k, p, q = (el[..., i] for i in range(5))
     r = np.asarray(r, dtype=float)
     v = np.asarray(v, dtype=float)
     d = np.asarray(accel, dtype=float)
-    f, g, w = frame_vectors(p, q) if frame is None else frame
-    # everything in the equinoctial frame: r = X f + Y g, v = Xd f + Yd g
-    x, y = _dot(r, f), _dot(r, g)
-    xd, yd = _dot(v, f), _dot(v, g)
-    d_f, d_g, d_w = _dot(d, f), _dot(d, g), _dot(d, w)
+    f, g, w = frame_vectors(el[..., 3], el[..., 4]) if frame is None else frame
+    return gauss_rates_in_frame(el, _dot(r, f), _dot(r, g), _dot(v, f), _dot(v, g),
+                                _dot(d, f), _dot(d, g), _dot(d, w), mu)
+
+
+def gauss_rates_in_frame(el, x, y, xd, yd, d_f, d_g, d_w, mu: float) -> np.ndarray:
+    """:func:`gauss_rates` from the state and acceleration in the equinoctial frame.
+
+    ``x, y, xd, yd``: r = X f + Y g (m), v = Ẋ f + Ẏ g (m/s) (see :func:`in_plane_state`);
+    ``d_f, d_g, d_w``: the perturbing acceleration along f, g, w (m/s²). Returns (..., 6).
+    """
+    a, h, k, p, q = (el[..., i] for i in range(5))
     vd = xd * d_f + yd * d_g
     rd = x * d_f + y * d_g
     rv = x * xd + y * yd
