@@ -2,8 +2,8 @@
 
 Cowell (environment.orbit.cowell, DOP853 rtol 1e-10 with ZonalGravity(6) in ITRF) is run for
 one day with 60 s output and its time scaled to a year (a year of it takes minutes). DSST
-runs with its defaults: RK4 with one-day steps, second-order zonal secular rates, zonal
-axis at the Earth's pole of the epoch.
+runs with its defaults (RK4 with one-day steps, second-order zonal secular rates, zonal
+axis at the Earth's pole of the epoch) and with the Adams–Bashforth–Moulton integrator.
 """
 
 from __future__ import annotations
@@ -45,11 +45,15 @@ def run() -> list[Row]:
     rows = []
     dt = best_time(lambda: prop.propagate(t_year_daily), repeat=3)
     rows.append(Row("dsst", "700 km LEO, J2-J6, 1 year, daily output", dt, "s", "RK4 1-day steps"))
+    adams = DSSTPropagator(_leo(), EPOCH, integrator="adams4")
+    dt = best_time(lambda: adams.propagate(t_year_daily), repeat=3)
+    rows.append(Row("dsst", "700 km LEO, J2-J6, 1 year, daily output, ABM4", dt, "s", "Adams 1-day steps"))
     dt = best_time(lambda: prop.propagate(t_year_hourly), repeat=3)
     rows.append(Row("dsst", "700 km LEO, J2-J6, 1 year, hourly output", dt, "s", "8766 osculating states"))
     dt = best_time(lambda: prop.propagate(t_day), repeat=3)
     rows.append(Row("dsst", "700 km LEO, J2-J6, 1 day, 60 s output", dt, "s"))
     day = min(_cowell_day(prop) for _ in range(2))
     rows.append(Row("cowell", "700 km LEO, J2-J6, 1 day, 60 s output", day, "s", "DOP853 rtol 1e-10"))
-    rows.append(Row("cowell", "700 km LEO, J2-J6, 1 year (1 day scaled)", day * 365.25, "s", "scaled, not run"))
+    rows.append(Row("cowell", "700 km LEO, J2-J6, 1 year (1 day scaled)", day * 365.25, "s",
+                    "scaled, not run"))
     return rows

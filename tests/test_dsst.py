@@ -223,6 +223,18 @@ def test_interpolated_short_periodic_coefficients_equal_direct_evaluation(orsted
     assert np.linalg.norm(v_grid[::300] - v_dir, axis=1).max() < 1e-6
 
 
+def test_fixed_step_integrators_converge_to_dop853():
+    """Ørsted, 10 days, J2–J6 with the second-order rates: RK4 and Adams–Bashforth–Moulton 4
+    with one-day steps stay within 5 m of DOP853 (rtol 1e-12) on the mean elements'
+    equations (measured 1.0 m each)."""
+    tle = TLE.from_lines(*ORSTED)
+    t = np.linspace(0.0, 10 * 86400.0, 501)
+    ref = DSSTPropagator.from_tle(tle, integrator="dop853", rtol=1e-12).propagate(t)[0]
+    for integrator in ("rk4", "adams4"):
+        r = DSSTPropagator.from_tle(tle, integrator=integrator).propagate(t)[0]
+        assert np.linalg.norm(r - ref, axis=1).max() < 5.0, integrator
+
+
 def _orbit_average(times, states_fn, period, n=200):
     """Elements (a, h, k, p, q) averaged over one period centred on each time."""
     out = []
