@@ -253,8 +253,8 @@ def test_mean_elements_follow_numerical_reference(days):
     position stays close.
 
     Tolerances: |Δa| < 0.5 m (measured 0.04 m over 30 days), |Δ(h, k)| < 3e-6 (measured
-    1.4e-6), |Δ node| < 1e-6 + 2e-7 rad/day (measured 2.8e-6 rad at 30 days), position
-    < 150 m (measured 58 m at 30 days; the first-order theory is 6.6 km off by then).
+    1.4e-6), |Δ node| < 1e-6 + 2e-7 rad/day (measured 6.4e-7 rad at 30 days), position
+    < 150 m (measured 69 m at 30 days; the first-order theory is 6.6 km off by then).
     """
     tle = TLE.from_lines(*ORSTED)
     prop = DSSTPropagator.from_tle(tle, zonal_degree=6, zonal_axis="gcrf")

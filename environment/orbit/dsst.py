@@ -1,16 +1,24 @@
-"""DSSTPropagator: the Draper Semi-analytical Satellite Theory (first order, quadrature form).
+"""DSSTPropagator: the Draper Semi-analytical Satellite Theory, in quadrature form.
 
 Mean equinoctial elements are integrated with large steps (hours to a day) using the
 revolution-averaged rates of :class:`environment.orbit.dsst_theory.DSSTModel` (zonal
 harmonics J2…J6, atmospheric drag, Sun and Moon), interpolated between the steps by cubic
-Hermite polynomials (fixed-step RK4) or the integrator's dense output (DOP853), and turned
-into osculating GCRF states at every requested time by adding the first-order zonal
-short-periodic terms.
+Hermite polynomials (fixed-step RK4 or Adams–Bashforth–Moulton 4) or the integrator's dense
+output (DOP853), and turned into osculating GCRF states at every requested time by adding
+the first-order short-periodic terms of the zonal field and the third bodies.
 
-Accuracy (tests/test_dsst.py): on the Ørsted orbit with zonals J2–J6, against a DOP853
-(rtol 1e-12) integration of the same zonal field, the osculating position stays within
-300 m over one day (about 60 m measured); mean a, eccentricity vector and node follow the
-numerically averaged osculating elements over 30 days (tolerances in the tests).
+The theory is the first-order DSST (Danielson et al. 1995) with every average taken by
+quadrature (no closed-form V_{n,s}/Hansen-kernel recurrences) and the short-periodic terms
+obtained numerically (see dsst_theory). By default two second-order refinements are added:
+the J2² secular rates (numerical second-order averaging) and a mean semi-major axis from
+the energy integral; without them (``second_order=False``) the along-track position drifts
+by ~250 m/day in LEO, as Orekit's first-order DSST does.
+
+Accuracy (tests/test_dsst.py, Ørsted orbit, J2–J6, against DOP853 of the osculating equations
+with the same field): 24 m over one day (first-order theory: 248 m), 69 m over 30 days
+(first order: 6.6 km); with Sun, Moon or Harris–Priester drag against CowellPropagator:
+24 m and 52 m over one day. Mean a, eccentricity vector and node follow the orbit-averaged
+reference over 30 days to 4 cm, 1.4e-6 and 6.4e-7 rad.
 
 References
 ----------
