@@ -424,3 +424,15 @@ def test_bad_input():
         DSSTPropagator([7e6, 0, 0, 0, 0, 0], epoch, integrator="euler")
     with pytest.raises(ValueError, match="finite"):
         DSSTPropagator([7e6, 0, 0, 0, 0, 0], epoch).propagate([0.0, np.nan])
+
+
+def test_output_shapes_follow_times():
+    """propagate keeps the shape of t: scalar, empty, 2-D, all-equal times; r at 0 is the
+    osculating image of the mean elements."""
+    prop = DSSTPropagator([7e6, 0.001, 0.0, 0.1, 0.2, 0.0], "2024-01-01T00:00:00Z")
+    assert prop.propagate(0.0)[0].shape == (3,)
+    assert prop.propagate([])[0].shape == (0, 3)
+    r, v = prop.propagate(np.zeros((2, 3)))
+    assert r.shape == v.shape == (2, 3, 3)
+    y_osc = prop.model.mean_to_osculating(prop.mean0, 0.0)
+    np.testing.assert_allclose(r[1, 2], equinoctial_state(y_osc, MU)[0], atol=1e-6)

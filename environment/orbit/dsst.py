@@ -359,7 +359,7 @@ class DSSTPropagator(Propagator):
         if not self.model.has_short_periodic:
             return y
         n_grid = max(4, math.ceil((t_hi - t_lo) / self.short_periodic_interval) + 1)
-        if t.size <= n_grid:
+        if t.size <= n_grid or t_hi == t_lo:
             return y + self.model.short_periodic(y, t)
         grid = np.linspace(t_lo, t_hi, n_grid)
         coef = self.model.short_periodic_coefficients(np.asarray(mean(grid), dtype=float), grid)
