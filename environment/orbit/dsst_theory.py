@@ -2,7 +2,7 @@
 
 Mean equinoctial elements ``y = (a, h, k, p, q, lam)`` (see environment.orbit.equinoctial)
 evolve by the rates of the osculating elements averaged over one revolution of the mean
-Keplerian orbit (first-order averaging, Danielson et al. 1995 §2.2 and §3.1):
+Keplerian orbit (first-order averaging, Danielson et al. 1995; McClain 1977):
 
     dy/dt = (0, 0, 0, 0, 0, n(a)) + (1/2π) ∮ G(y, λ) dλ,
 
@@ -19,20 +19,32 @@ spacing in F places nodes closer in time near perigee, where drag acts.
 The short-periodic variation η (osculating = mean + η) is the zero-mean solution of the
 first-order homological equations n ∂η/∂λ = G − Ḡ for (a, h, k, p, q) and
 n ∂η_λ/∂λ = G_λ − Ḡ_λ − (3n/2a) η_a for the mean longitude (the second term carries the
-change of the mean motion with the short-periodic a; Danielson et al. 1995 §2.3,
-eq. 2.3-5). η is obtained numerically: G is sampled at ``n_short_periodic`` mean longitudes
-equally spaced from the current λ, its discrete Fourier series is integrated term by term
-(coefficient of e^{ijλ} divided by i j n) and summed at λ. The conservative perturbations
+change of the mean motion with the short-periodic a). η is obtained numerically: G is
+sampled at ``n_short_periodic`` mean longitudes equally spaced from the current λ, its
+discrete Fourier series is integrated term by term (coefficient of e^{ijλ} divided by
+i j n) and summed at λ. The conservative perturbations
 enter η: the zonal field (first order in J2…Jn) and the third bodies (held at their
 position of the mean time; their short-periodic a of about a metre in LEO would otherwise
 bias the mean motion and drift the along-track position by hundreds of metres in days).
-Drag short-periodic terms are omitted (centimetres in LEO).
+Drag short-periodic terms are omitted (centimetres in LEO). The short-periodic terms are
+first order: the J2² terms they lack are the ~10–25 m periodic position error left after
+one day on the Ørsted orbit (tests/test_dsst.py).
+
+Second order (optional, on by default in DSSTPropagator): with η known, the generalized
+method of averaging gives the second-order mean rates ⟨(∂G/∂y) η + (∂G/∂λ) η_λ⟩ and, for λ,
+½ n''(a) ⟨η_a²⟩ (the ε² terms of the near-identity transformation, with ⟨η₂⟩ = 0 chosen
+for the second-order short-periodic part). They are computed from the zonal field by
+evaluating G on the osculating points y + η of the samples (:meth:`DSSTModel.
+second_order_rates`). Consistently, the mean a of an osculating state comes from the
+energy integral (:meth:`DSSTModel.energy_mean_a`). Together they remove the J2² secular
+errors of the first-order theory: along-track drift of ~250 m/day and a nodal-rate error of
+~1e-5 rad/day in LEO.
 
 References
 ----------
 Danielson, D. A., Sagovac, C. P., Neta, B., Early, L. W., *Semianalytic Satellite Theory*,
-NPS-MA-95-002, Naval Postgraduate School, 1995, §2.2 (averaged equations), §2.3
-(short-periodic functions), §3.1 (Gaussian quadrature averaging).
+NPS-MA-95-002, Naval Postgraduate School, 1995 (averaged equations of motion, numerical
+averaging of non-conservative forces, short-periodic variations).
 McClain, W. D., *A Recursively Formulated First-Order Semianalytic Artificial Satellite
 Theory Based on the Generalized Method of Averaging*, CSC/TR-77/6010, 1977, vol. 1, ch. 2–3.
 Trefethen, L. N., Weideman, J. A. C., "The exponentially convergent trapezoidal rule",

@@ -10,17 +10,18 @@ The perturbation rates follow from the Gauss form of the variation of parameters
 osculating elements of (r, v) change, under a perturbing acceleration ``d``, only through v.
 They are derived here from three vector identities (energy, angular momentum H = r × v and
 the eccentricity vector (v × H)/mu − r/|r|), the rotation of the equinoctial frame (f, g, w)
-with p, q, and the geometry of the mean longitude at fixed true longitude; the result is the
-Gauss form of Danielson et al. (1995) §2.1.4, written without the 1/e and 1/sin i factors of
-the classical set.
+with p, q, and the geometry of the mean longitude at fixed true longitude; the result is
+equivalent to the Gauss form in equinoctial elements of Danielson et al. (1995), without the
+1/e and 1/sin i factors of the classical set (checked against finite differences of the
+osculating elements in tests/test_dsst.py).
 
 References
 ----------
 Broucke, R. A., Cefola, P. J., "On the equinoctial orbit elements", *Celestial Mechanics* 5,
 303–310, 1972 (elements, frame, eccentric longitude).
 Danielson, D. A., Sagovac, C. P., Neta, B., Early, L. W., *Semianalytic Satellite Theory*,
-NPS-MA-95-002, Naval Postgraduate School, 1995, §2.1 (equinoctial frame and position,
-Gauss variational equations).
+NPS-MA-95-002, Naval Postgraduate School, 1995, §2.1 (equinoctial elements and frame),
+and its Gauss variational equations.
 Battin, R. H., *An Introduction to the Mathematics and Methods of Astrodynamics*, rev. ed.,
 AIAA, 1999, §10.2 (variation of the eccentricity vector).
 """
