@@ -136,6 +136,23 @@ def test_third_body_potential_gradient_is_acceleration():
         np.testing.assert_allclose(grad, acc, rtol=0, atol=1e-6 * np.abs(acc).max())
 
 
+def test_third_body_table_follows_ephemeris():
+    """DSSTModel.prepare's 1 h spline tables of environment.ephemeris Sun and Moon agree with
+    direct evaluation to 1e-9 of the distance over 5 days (measured 2e-10)."""
+    from environment.ephemeris import moon_position, sun_position
+    from environment.orbit.dsst_theory import DSSTModel
+    from environment.time import Epoch
+
+    epoch = Epoch("2024-01-01T00:00:00Z")
+    model = DSSTModel(epoch, MU, None, third_bodies=[ThirdBody.moon(), ThirdBody.sun()])
+    model.prepare(0.0, 5 * 86400.0)
+    t = np.linspace(0.0, 5 * 86400.0, 977)[1:-1] + 123.4
+    for (_, table, _, _), exact in zip(model._body_tables, (moon_position, sun_position), strict=True):
+        ref = exact(epoch.jd_utc(t))
+        err = np.linalg.norm(table(t) - ref, axis=1) / np.linalg.norm(ref, axis=1)
+        assert err.max() < 1e-9
+
+
 # --- zonal propagation -----------------------------------------------------------------------
 def _sgp4_state(tle):
     """SGP4 state of the TLE at its epoch, GCRF (m, m/s)."""

@@ -122,7 +122,8 @@ class DSSTModel:
     # ---------------------------------------------------------------------------------
     def prepare(self, t_lo: float, t_hi: float, spacing: float = 3600.0) -> None:
         """Tabulate the third-body positions over [t_lo, t_hi] s (cubic splines with nodes
-        ``spacing`` s apart, one more beyond each end; Moon error < 1 cm for 1 h)."""
+        ``spacing`` s apart, one more beyond each end; for 1 h the error is < 0.1 m for the
+        Moon and < 2 m for the Sun, 2e-10 and 1.3e-11 of their distances)."""
         self._body_tables = []
         if not self.third_bodies:
             return
