@@ -63,7 +63,8 @@ def _third_body(spec) -> ThirdBody:
 
 
 class DSSTPropagator(Propagator):
-    """Semianalytic propagator of mean equinoctial elements (DSST, first order).
+    """Semianalytic propagator of mean equinoctial elements (DSST: first-order averaging and
+    short-periodic terms, optional second-order zonal secular terms).
 
     Parameters
     ----------
@@ -173,7 +174,11 @@ class DSSTPropagator(Propagator):
         """Propagator whose osculating state at ``epoch`` is (r, v) (m, m/s, GCRF).
 
         The mean elements are found by fixed-point iteration of mean = osc − η(mean) with the
-        model's short-periodic terms; ``options`` are those of the constructor.
+        model's short-periodic terms; with ``second_order`` the mean a is then replaced by the
+        energy-integral value (:meth:`DSSTModel.energy_mean_a`), so ``propagate(0)`` differs
+        from (r, v) by the J2² part of the short-periodic a (~10 m in LEO) while the
+        along-track drift of the first-order map (~250 m/day) disappears. ``options`` are
+        those of the constructor.
         """
         from environment._checks import as_vectors
 
