@@ -208,6 +208,31 @@ def test_orsted_one_day_against_numerical_reference(orsted, second_order, tol):
     assert np.linalg.norm(r_mean - ref(t)[:3].T, axis=1).max() > 2e3
 
 
+@pytest.mark.parametrize(
+    ("a", "e", "inc_deg", "tol", "tol_first"),
+    [
+        (7000e3, 0.0, 0.0, 150.0, 7e3),  # circular equatorial: singular for classical elements
+        (24400e3, 0.73, 7.0, 300.0, None),  # GTO: 256 short-periodic samples by default
+    ],
+)
+def test_circular_equatorial_and_gto_one_day(a, e, inc_deg, tol, tol_first):
+    """One day with J2–J6 about the GCRF pole against DOP853: a circular equatorial LEO
+    within 150 m (measured 68 m; the first-order theory is 7.8 km off, asserted > 7 km) and a
+    GTO (e = 0.73) within 300 m (measured 123 m)."""
+    from environment.orbit.elements import keplerian_to_cartesian
+
+    r0, v0 = keplerian_to_cartesian(a, e, np.radians(inc_deg), 0.3, 0.5, 0.1, mu=MU)
+    field = ZonalField(6, GCRF_POLE)
+    t = np.linspace(0.0, 86400.0, 721)
+    ref = _reference(r0, v0, t, lambda r, tt: field.acceleration(r))(t)[:3].T
+    prop = DSSTPropagator.from_state(r0, v0, "2024-01-01T00:00:00Z", zonal_axis="gcrf")
+    assert np.linalg.norm(prop.propagate(t)[0] - ref, axis=1).max() < tol
+    if tol_first is not None:
+        first = DSSTPropagator.from_state(r0, v0, "2024-01-01T00:00:00Z", zonal_axis="gcrf",
+                                          second_order=False)
+        assert np.linalg.norm(first.propagate(t)[0] - ref, axis=1).max() > tol_first
+
+
 def test_negative_unsorted_times_and_dop853_agree(orsted):
     """Backward and unsorted times: within 300 m of the reference integrated backwards;
     the DOP853 mean-element integrator agrees with RK4 to 1 m."""

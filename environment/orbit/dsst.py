@@ -98,11 +98,18 @@ class DSSTPropagator(Propagator):
         propagation stops with :class:`DecayError` naming the time.
     second_order : bool
         Add the second-order (J2²) secular rates of the zonal field
-        (:meth:`DSSTModel.second_order_rates`; with RK4 evaluated once per step) and, in
+        (:meth:`DSSTModel.second_order_rates`; evaluated once per step of the fixed-step
+        integrators and extrapolated linearly inside it) and, in
         :meth:`from_state`, take the mean a from the energy integral. Off: the plain
         first-order theory (about 250 m after one day on the Ørsted orbit).
-    n_average, n_short_periodic : int
-        Quadrature nodes of the averaging and samples of the short-periodic series.
+    n_average : int
+        Quadrature nodes of the averaging (over the eccentric longitude).
+    n_short_periodic : int, optional
+        Samples (over the mean longitude) of the short-periodic series and the second-order
+        terms; by default from the eccentricity of ``mean_elements``: 32 below e = 0.1, 64
+        below 0.3, 128 below 0.5, 256 below 0.8, else 512 (measured over one day with
+        J2–J6: a GTO, e = 0.73, is 3.7 km off with 64 and 123 m with 256; a Molniya orbit,
+        e = 0.72, 17 km with 64 and 63 m with 256).
     short_periodic_interval : float
         Spacing (s) of the grid on which the short-periodic coefficients are computed and
         interpolated for dense output (see :meth:`osculating_elements`).
@@ -123,7 +130,7 @@ class DSSTPropagator(Propagator):
                  drag=None, third_bodies=(), integrator: str = "rk4",
                  step: float = 86400.0, rtol: float = 1e-11, atol: float = 1e-13,
                  min_altitude: float = 100e3, second_order: bool = True,
-                 n_average: int = 48, n_short_periodic: int = 32,
+                 n_average: int = 48, n_short_periodic: int | None = None,
                  short_periodic_interval: float = 21600.0,
                  mu: float = c.EGM96_GM, eop: EarthOrientation | None = None):
         super().__init__(epoch, eop)
@@ -145,7 +152,9 @@ class DSSTPropagator(Propagator):
             self.epoch, mu, zonal,
             forces=() if drag is None else (drag,),
             third_bodies=tuple(_third_body(b) for b in third_bodies),
-            n_average=n_average, n_short_periodic=n_short_periodic,
+            n_average=n_average,
+            n_short_periodic=_samples_for(float(np.hypot(y0[1], y0[2]))) if n_short_periodic is None
+            else n_short_periodic,
         )
         self.mu = float(mu)
         self.mean0 = y0
@@ -381,6 +390,14 @@ class DSSTPropagator(Propagator):
             t_bad = float(t[int(np.argmax(bad))])
             raise DecayError(f"DSSTPropagator: osculating orbit not elliptic at t={t_bad!r} s", t_bad)
         return equinoctial_state(y, self.mu)
+
+
+def _samples_for(e: float) -> int:
+    """Default number of short-periodic samples for eccentricity e (see the class doc)."""
+    for limit, n in ((0.1, 32), (0.3, 64), (0.5, 128), (0.8, 256)):
+        if e < limit:
+            return n
+    return 512
 
 
 def _check_elements(y: np.ndarray) -> None:
