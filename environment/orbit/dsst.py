@@ -173,7 +173,8 @@ class DSSTPropagator(Propagator):
             if spec == "gcrf":
                 return np.array([0.0, 0.0, 1.0])
             if spec == "itrf":
-                return earth_pole_gcrf(self.epoch.jd_utc(0.0))
+                dut1, xp, yp, _ = self.eop.args()
+                return earth_pole_gcrf(self.epoch.jd_utc(0.0), dut1, xp, yp)
             raise ValueError(f"zonal_axis={spec!r}: expected 'itrf', 'gcrf' or a 3-vector")
         return np.asarray(spec, dtype=float)
 

@@ -35,9 +35,10 @@ __all__ = ["ZonalField", "ThirdBody", "earth_pole_gcrf"]
 _J = {2: c.J2, 3: c.J3, 4: c.J4, 5: c.J5, 6: c.J6}
 
 
-def earth_pole_gcrf(jd_utc: float) -> np.ndarray:
-    """Unit vector of the ITRF z axis (the CIP, zero polar motion) in GCRF at ``jd_utc``."""
-    return np.asarray(gcrf_to_itrf(float(jd_utc))[2, :], dtype=float)
+def earth_pole_gcrf(jd_utc: float, dut1: float = 0.0, xp: float = 0.0, yp: float = 0.0) -> np.ndarray:
+    """Unit vector of the ITRF z axis in GCRF at ``jd_utc`` (UT1 − UTC in s, polar motion
+    in arcsec as in :func:`environment.frames.gcrf_to_itrf`)."""
+    return np.asarray(gcrf_to_itrf(float(jd_utc), dut1, xp, yp)[2, :], dtype=float)
 
 
 class ZonalField:
