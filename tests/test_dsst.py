@@ -348,21 +348,26 @@ def test_drag_circular_decay_rate_equals_analytic():
     np.testing.assert_allclose(rates[1:5], 0.0, atol=1e-20)
 
 
-def test_drag_eccentric_exponential_atmosphere_equals_king_hele_integral():
-    """e = 0.05 in an exponential atmosphere (H = 50 km): the mean da/dt equals
-    −(C_d A/m) sqrt(μ a) ρ_p e^{−c} (1/2π)∫ e^{c cos E} (1 + e cos E)^{3/2} (1 − e cos E)^{−1/2} dE,
-    c = a e / H (King-Hele 1964, eq. 4.5 before expansion), by scipy quad, to 1e-8 relative."""
-    a, e, h_scale, rho_p, bc = 7.0e6, 0.05, 50e3, 2e-11, 0.01
+@pytest.mark.parametrize(("a", "e", "rtol"),
+                         [(7.0e6, 0.05, 1e-10), (8.0e6, 0.15, 1e-10), (24.4e6, 0.73, 1e-5)])
+def test_drag_eccentric_exponential_atmosphere_equals_king_hele_integral(a, e, rtol):
+    """Eccentric orbits in an exponential atmosphere (H = 50 km, perigee density 2e-11):
+    the mean da/dt equals −(C_d A/m) sqrt(μ a) ρ_p e^{−c} (1/2π)∫ e^{c cos E}
+    (1 + e cos E)^{3/2} (1 − e cos E)^{−1/2} dE, c = a e / H (King-Hele 1964, before his
+    Bessel-function expansion), by scipy quad. Default quadrature nodes: measured 1e-14
+    (e = 0.05, 0.15; 48 nodes) and 1e-6 (GTO, c = 356; 96 nodes)."""
+    h_scale, rho_p, bc = 50e3, 2e-11, 0.01
     rp = a * (1 - e)
     drag = Drag(_Exponential(rho_p, rp, h_scale), cd=2.0, area_to_mass=bc / 2.0, relative_velocity=_inertial)
     y0 = np.array([a, e * np.sin(1.0), e * np.cos(1.0), 0.2, 0.1, 0.0])
-    prop = DSSTPropagator(y0, "2024-01-01T00:00:00Z", zonal_degree=0, drag=drag, n_average=64)
+    prop = DSSTPropagator(y0, "2024-01-01T00:00:00Z", zonal_degree=0, drag=drag)
     rate = prop.model.mean_rates(y0, 0.0)[0]
     cc = a * e / h_scale
     integral, _ = quad(lambda x: np.exp(cc * (np.cos(x) - 1)) * (1 + e * np.cos(x)) ** 1.5
-                       / np.sqrt(1 - e * np.cos(x)), 0, 2 * np.pi, epsabs=0, epsrel=1e-13)
+                       / np.sqrt(1 - e * np.cos(x)), 0, 2 * np.pi, epsabs=0, epsrel=1e-13, limit=200,
+                       points=[np.pi])
     expected = -bc * np.sqrt(MU * a) * rho_p * integral / (2 * np.pi)
-    assert rate == pytest.approx(expected, rel=1e-8)
+    assert rate == pytest.approx(expected, rel=rtol)
 
 
 def test_decay_raises_decay_error_naming_the_time():

@@ -102,8 +102,11 @@ class DSSTPropagator(Propagator):
         integrators and extrapolated linearly inside it) and, in
         :meth:`from_state`, take the mean a from the energy integral. Off: the plain
         first-order theory (about 250 m after one day on the Ørsted orbit).
-    n_average : int
-        Quadrature nodes of the averaging (over the eccentric longitude).
+    n_average : int, optional
+        Quadrature nodes of the averaging (trapezoidal over the eccentric longitude); by
+        default 48 below e = 0.3, 96 below 0.8, else 192 (for drag in an exponential
+        atmosphere, H = 50 km, 48 nodes are exact to 1e-14 up to a e / H = 24 and 7e-8 at 66;
+        a GTO, a e / H = 356, needs 96 for 1e-6).
     n_short_periodic : int, optional
         Samples (over the mean longitude) of the short-periodic series and the second-order
         terms; by default from the eccentricity of ``mean_elements``: 32 below e = 0.1, 64
@@ -130,7 +133,7 @@ class DSSTPropagator(Propagator):
                  drag=None, third_bodies=(), integrator: str = "rk4",
                  step: float = 86400.0, rtol: float = 1e-11, atol: float = 1e-13,
                  min_altitude: float = 100e3, second_order: bool = True,
-                 n_average: int = 48, n_short_periodic: int | None = None,
+                 n_average: int | None = None, n_short_periodic: int | None = None,
                  short_periodic_interval: float = 21600.0,
                  mu: float = c.EGM96_GM, eop: EarthOrientation | None = None):
         super().__init__(epoch, eop)
@@ -145,6 +148,7 @@ class DSSTPropagator(Propagator):
             raise ValueError(f"step={step!r} must be a positive number of seconds")
         if zonal_degree not in (0, 2, 3, 4, 5, 6):
             raise ValueError(f"zonal_degree={zonal_degree!r} must be 0 (none) or 2..6")
+        e0 = float(np.hypot(y0[1], y0[2]))
         zonal = None
         if zonal_degree:
             zonal = ZonalField(zonal_degree, self._axis(zonal_axis), mu=mu)
@@ -152,9 +156,8 @@ class DSSTPropagator(Propagator):
             self.epoch, mu, zonal,
             forces=() if drag is None else (drag,),
             third_bodies=tuple(_third_body(b) for b in third_bodies),
-            n_average=n_average,
-            n_short_periodic=_samples_for(float(np.hypot(y0[1], y0[2]))) if n_short_periodic is None
-            else n_short_periodic,
+            n_average=_nodes_for(e0) if n_average is None else n_average,
+            n_short_periodic=_samples_for(e0) if n_short_periodic is None else n_short_periodic,
         )
         self.mu = float(mu)
         self.mean0 = y0
@@ -391,6 +394,11 @@ class DSSTPropagator(Propagator):
             t_bad = float(t[int(np.argmax(bad))])
             raise DecayError(f"DSSTPropagator: osculating orbit not elliptic at t={t_bad!r} s", t_bad)
         return equinoctial_state(y, self.mu)
+
+
+def _nodes_for(e: float) -> int:
+    """Default number of averaging nodes for eccentricity e (see the class doc)."""
+    return 48 if e < 0.3 else 96 if e < 0.8 else 192
 
 
 def _samples_for(e: float) -> int:
