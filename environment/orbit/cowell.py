@@ -26,6 +26,9 @@ a later state raises :class:`~environment.orbit.base.DecayError` naming that tim
 Accuracy (tests/test_cowell.py): point-mass gravity reproduces the Kepler solution to 1 mm
 after one day; energy with zonal gravity is conserved to 1e-12 relative; the J2 nodal rate
 matches −3/2 n J2 (R/p)² cos i; the STM matches finite differences of the flow.
+Against a real orbit (tests/test_cowell_jason3.py), an initial state fitted to the Jason-3
+ILRS prediction with GGM03S 20×20 + Sun + Moon leaves 5.4 m RMS over 6 h, and 11.7 m over a
+day with SRP added (without Earth-orientation data: polar motion alone is ~11 m there).
 
 References
 ----------
