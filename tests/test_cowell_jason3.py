@@ -52,9 +52,9 @@ def test_jason3_six_hour_fit_with_20x20_sun_moon():
     5.4 m); the same fit with J2 only leaves > 50 m (measured 149 m): the test resolves the field."""
     t, r_obs = _cpf_gcrf(6 * 3600.0)
     forces = [Gravity(GravityField("GGM03S", 20)), ThirdBody("sun"), ThirdBody("moon")]
-    res = _fit(forces, t, r_obs, iterations=3)
+    res = _fit(forces, t, r_obs, iterations=2)  # converged: a third pass changes the RMS by < 1 mm
     assert np.sqrt(np.mean(np.sum(res**2, axis=1))) < 10.0
-    res_j2 = _fit([Gravity(ZonalGravity(2))], t, r_obs, iterations=3)
+    res_j2 = _fit([Gravity(ZonalGravity(2))], t, r_obs, iterations=2)
     assert np.sqrt(np.mean(np.sum(res_j2**2, axis=1))) > 50.0
 
 
