@@ -389,9 +389,8 @@ def _read_table(lines: list[str], source: str, gm, radius):
         parts = line.replace(",", " ").split()
         if not parts:
             continue
-        if lineno == 1 and "." in parts[0]:
-            radius = _float(parts[0]) if radius is None else radius
-            gm = _float(parts[1]) if gm is None else gm
+        if lineno == 1 and "." in parts[0]:  # a header's R and GM take precedence
+            radius, gm = _float(parts[0]), _float(parts[1])
             continue
         try:
             rows.append((int(parts[0]), int(parts[1]), _float(parts[2]), _float(parts[3])))
@@ -415,7 +414,8 @@ def read_coefficients(path, mu: float | None = None, radius: float | None = None
     path : str or pathlib.Path
         The file.
     mu, radius : float, optional
-        GM (m³/s²) and reference radius (m), for tables that do not hold them.
+        GM (m³/s²) and reference radius (m), for tables that do not hold them (values in the
+        file take precedence).
 
     Returns
     -------
@@ -520,8 +520,8 @@ class GravityField(_EarthGravity):
             path, gm_default, r_default = MODELS[model.upper()]
             c, s, gm, r_file = read_coefficients(path, gm_default, r_default)
             self.name = model.upper()
-        else:
-            c, s, gm, r_file = read_coefficients(model)
+        else:  # mu and radius are the file's own constants if it holds none
+            c, s, gm, r_file = read_coefficients(model, mu, radius)
             self.name = str(model)
         nmax = c.shape[0] - 1
         degree = nmax if degree is None else degree

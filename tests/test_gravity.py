@@ -263,12 +263,22 @@ def test_gfc_reader_egm96_normalised_and_unnormalised(tmp_path):
     np.testing.assert_allclose(f2.acceleration_itrf(r), a_ref, rtol=1e-13)
 
 
-def test_radius_override_keeps_the_field():
-    """GravityField(radius=R') rescales C̄ by (R/R')^n: same acceleration to 1e-13 relative."""
+def test_radius_override_keeps_the_field(tmp_path):
+    """GravityField(radius=R') rescales C̄ by (R/R')^n: same acceleration to 1e-13 relative;
+    a headerless table takes mu and radius as its own constants."""
     r = _shell(5, 7e6, seed=2)
     a = GravityField("EGM96", 10).acceleration_itrf(r)
     b = GravityField("EGM96", 10, radius=6378137.0).acceleration_itrf(r)
     np.testing.assert_allclose(a, b, rtol=1e-13)
+    table = tmp_path / "egm96_copy.txt"
+    table.write_text((Path(__file__).parents[1] / "environment/data/gravity/EGM96_deg21.txt").read_text())
+    c = GravityField(table, 10, mu=k.EGM96_GM, radius=k.EGM96_R)
+    np.testing.assert_allclose(c.acceleration_itrf(r), a, rtol=1e-15)
+    with pytest.raises(ValueError, match="pass mu= and radius="):
+        GravityField(table)
+    g = GravityField("GGM03S", 4, radius=6378137.0)  # header constants, then rescaled
+    np.testing.assert_allclose(g.acceleration_itrf(r), GravityField("GGM03S", 4).acceleration_itrf(r),
+                               rtol=1e-13)
 
 
 def test_bad_inputs(tmp_path):
