@@ -14,9 +14,10 @@ import pytest
 from scipy.optimize import brentq
 
 from environment.constants import EARTH_ROTATION_RATE, EGM96_GM, EGM96_R, J2, MU_EARTH
+from environment.ephemeris import moon_position, sun_position
 from environment.frames import gcrf_to_itrf
 from environment.gravity import GravityField, PointMass, ZonalGravity
-from environment.orbit._rotation import EarthRotationTable
+from environment.orbit._tables import EarthRotationTable, InterpolatedEphemeris
 from environment.orbit.base import DecayError
 from environment.orbit.cowell import CowellPropagator, _height
 from environment.orbit.elements import (
@@ -187,6 +188,18 @@ def test_rotation_table_matches_direct_rotation():
     jd = 2460000.5 + np.random.default_rng(0).uniform(0.0, 3.0, 12)
     err = max(np.max(np.abs(table.matrix(j) - gcrf_to_itrf(j, 0.3, 0.1, 0.25))) for j in jd)
     assert err < 1e-11
+    np.testing.assert_allclose(table.matrix(jd), np.stack([table.matrix(j) for j in jd]), atol=1e-15)
+
+
+def test_interpolated_ephemeris_matches_direct_evaluation():
+    """Tabulated Sun (6 h nodes) and Moon (1 h) within 5 m and 0.5 m of the direct ephemeris
+    (measured 1.9 m and 0.08 m), for single instants and arrays alike."""
+    jd = 2460000.5 + np.random.default_rng(1).uniform(0.0, 3.0, 12)
+    for fun, step, tol in ((sun_position, 0.25, 5.0), (moon_position, 1 / 24, 0.5)):
+        table = InterpolatedEphemeris(fun, step)
+        single = np.stack([table(j) for j in jd])
+        assert np.max(np.linalg.norm(single - np.stack([fun(j) for j in jd]), axis=1)) < tol
+        np.testing.assert_allclose(table(jd), single, atol=1e-6)
 
 
 def test_from_elements_and_bad_inputs(leo):

@@ -27,7 +27,7 @@ import numpy as np
 
 from environment.constants import AU, MU_MOON, MU_SUN, SOLAR_PRESSURE_1AU
 from environment.gravity import PointMass
-from environment.orbit._rotation import EarthRotationTable
+from environment.orbit._tables import EarthRotationTable, InterpolatedEphemeris
 
 __all__ = ["ForceModel", "Gravity", "Drag", "SolarRadiationPressure", "ThirdBody"]
 
@@ -35,6 +35,17 @@ _STEP_R = 1.0
 """Position step of the numerical partials, m."""
 _STEP_V = 1.0e-3
 """Velocity step of the numerical partials, m/s."""
+_SUN_STEP_DAYS = 0.25
+_MOON_STEP_DAYS = 1.0 / 24.0
+
+
+def _tabulated(body: str):
+    """Default Sun/Moon position: environment.ephemeris, tabulated for integrator calls."""
+    from environment import ephemeris
+
+    if body == "sun":
+        return InterpolatedEphemeris(ephemeris.sun_position, _SUN_STEP_DAYS)
+    return InterpolatedEphemeris(ephemeris.moon_position, _MOON_STEP_DAYS)
 
 
 def _positive(value, name: str) -> float:
@@ -92,7 +103,7 @@ class Gravity(ForceModel):
     Notes
     -----
     The GCRF→ITRF rotation comes from an interpolated table
-    (:class:`environment.orbit._rotation.EarthRotationTable`, error < 1e-12 rad against
+    (:class:`environment.orbit._tables.EarthRotationTable`, error < 1e-12 rad against
     :func:`environment.frames.gcrf_to_itrf`). The partials are the field's analytic gravity
     gradient; ∂a/∂v = 0.
     """
@@ -185,7 +196,9 @@ class SolarRadiationPressure(ForceModel):
         Shadow model of :func:`environment.eclipse.illumination`; None: always lit.
     sun_position, illumination : callable, optional
         ``sun_position(jd_utc) -> (N, 3)`` m GCRF and ``illumination(r_sat, r_sun, model)``;
-        default those of :mod:`environment.ephemeris` and :mod:`environment.eclipse`.
+        default :func:`environment.ephemeris.sun_position` tabulated on 6-hour nodes
+        (:class:`environment.orbit._tables.InterpolatedEphemeris`, ~1 m) and
+        :func:`environment.eclipse.illumination`.
 
     Notes
     -----
@@ -201,7 +214,7 @@ class SolarRadiationPressure(ForceModel):
         self.area_to_mass = _positive(area_to_mass, "area_to_mass")
         self.shadow = shadow
         if sun_position is None:
-            from environment.ephemeris import sun_position
+            sun_position = _tabulated("sun")
         if illumination is None and shadow is not None:
             from environment.eclipse import illumination
         self._sun, self._illumination = sun_position, illumination
@@ -234,7 +247,9 @@ class ThirdBody(ForceModel):
         The perturbing body; its GM comes from :mod:`environment.constants` (DE430).
     position : callable, optional
         ``position(jd_utc) -> (N, 3)`` m GCRF; default :func:`environment.ephemeris.sun_position`
-        or :func:`~environment.ephemeris.moon_position`.
+        or :func:`~environment.ephemeris.moon_position`, tabulated on 6-hour (Sun) or 1-hour
+        (Moon) nodes (:class:`environment.orbit._tables.InterpolatedEphemeris`, ~1 m and
+        ~0.1 m from the direct evaluation).
     mu : float, optional
         Override the body's GM, m³/s².
 
@@ -252,11 +267,7 @@ class ThirdBody(ForceModel):
         self.body = body
         default = MU_SUN if body == "sun" else MU_MOON
         self.mu = _positive(default if mu is None else mu, "mu")
-        if position is None:
-            from environment import ephemeris
-
-            position = ephemeris.sun_position if body == "sun" else ephemeris.moon_position
-        self._position = position
+        self._position = _tabulated(body) if position is None else position
 
     def __repr__(self) -> str:
         return f"ThirdBody({self.body!r})"
