@@ -89,7 +89,12 @@ class CowellPropagator(Propagator):
     stm : bool
         Integrate the state-transition matrix too (:meth:`propagate_with_stm`).
     eop : EarthOrientation, optional
-        Kept for frame conversions of the output (``propagate(t, frame="itrf")``).
+        Used for frame conversions of the output (``propagate(t, frame="itrf")``); the
+        gravity force takes its own (``Gravity(field, eop=...)``).
+
+    Notes
+    -----
+    The DOP853 solution is cached: force models must not be changed after construction.
 
     Raises
     ------
