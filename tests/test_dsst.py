@@ -136,20 +136,16 @@ def test_third_body_potential_gradient_is_acceleration():
         np.testing.assert_allclose(grad, acc, rtol=0, atol=1e-6 * np.abs(acc).max())
 
 
-def test_third_body_table_follows_ephemeris():
-    """DSSTModel.prepare's 1 h spline tables of environment.ephemeris Sun and Moon agree with
-    direct evaluation to 1e-9 of the distance over 5 days (measured 2e-10)."""
+def test_sun_and_moon_positions_follow_ephemeris():
+    """ThirdBody.sun() / .moon() (interpolated tables) agree with environment.ephemeris to
+    1e-9 of the distance over 5 days at off-node instants."""
     from environment.ephemeris import moon_position, sun_position
-    from environment.orbit.dsst_theory import DSSTModel
     from environment.time import Epoch
 
-    epoch = Epoch("2024-01-01T00:00:00Z")
-    model = DSSTModel(epoch, MU, None, third_bodies=[ThirdBody.moon(), ThirdBody.sun()])
-    model.prepare(0.0, 5 * 86400.0)
-    t = np.linspace(0.0, 5 * 86400.0, 977)[1:-1] + 123.4
-    for (_, table, _, _), exact in zip(model._body_tables, (moon_position, sun_position), strict=True):
-        ref = exact(epoch.jd_utc(t))
-        err = np.linalg.norm(table(t) - ref, axis=1) / np.linalg.norm(ref, axis=1)
+    jd = Epoch("2024-01-01T00:00:00Z").jd_utc(np.linspace(0.0, 5 * 86400.0, 977)[1:-1] + 123.4)
+    for body, exact in ((ThirdBody.moon(), moon_position), (ThirdBody.sun(), sun_position)):
+        ref = exact(jd)
+        err = np.linalg.norm(body.position(jd) - ref, axis=1) / np.linalg.norm(ref, axis=1)
         assert err.max() < 1e-9
 
 
@@ -341,7 +337,6 @@ def test_drag_circular_decay_rate_equals_analytic():
     drag = Drag(_Exponential(rho, 0.0, np.inf), cd=2.0, area_to_mass=bc / 2.0, relative_velocity=_inertial)
     y0 = np.array([a, 0.0, 0.0, 0.3, 0.1, 0.5])
     prop = DSSTPropagator(y0, "2024-01-01T00:00:00Z", zonal_degree=0, drag=drag)
-    prop.model.prepare(0.0, 0.0)
     rates = prop.model.mean_rates(y0, 0.0)
     expected = -rho * bc * np.sqrt(MU * a)
     assert rates[0] == pytest.approx(expected, rel=1e-9)

@@ -202,7 +202,6 @@ class DSSTPropagator(Propagator):
         mu = options.get("mu", c.EGM96_GM)
         y_osc = np.array(cartesian_to_equinoctial(r, v, mu), dtype=float)
         prop = cls(y_osc, epoch, **options)
-        prop.model.prepare(0.0, 0.0)
         mean0 = prop.model.osculating_to_mean(y_osc, 0.0)
         if prop.second_order:
             mean0[0] = prop.model.energy_mean_a(mean0, r, v)
@@ -348,7 +347,6 @@ class DSSTPropagator(Propagator):
         if not np.all(np.isfinite(t)):
             raise ValueError("mean_elements: times must be finite seconds since the epoch")
         t_lo, t_hi = min(0.0, float(t.min(initial=0.0))), max(0.0, float(t.max(initial=0.0)))
-        self.model.prepare(t_lo, t_hi)
         build = self._dop853_interpolant if self.integrator == "dop853" else self._fixed_step_interpolant
         return build(t_lo, t_hi), t_lo, t_hi
 

@@ -5,9 +5,11 @@ positions of any shape (..., 3) — the quadrature nodes of many mean orbits at 
 differ from environment.gravity.ZonalGravity and environment.orbit.forces.ThirdBody (the
 Cowell models) in what the averaging requires: the zonal field is about a fixed axis given
 in GCRF (no Earth rotation inside a revolution) and has no central term, and the third body
-is evaluated at a position given by the caller (held at the mean-element time and
-tabulated, since one ephemeris call costs more than a whole rate evaluation). Drag is taken
-from environment.orbit.forces.Drag directly.
+is evaluated at a position given by the caller (held at the mean-element time) and has a
+potential (for the energy integral of the mean semi-major axis). The Sun and Moon positions
+come from environment.ephemeris through the interpolated tables of
+environment.orbit._tables, as for the Cowell force models. Drag is taken from
+environment.orbit.forces.Drag directly.
 
 References
 ----------
@@ -171,17 +173,19 @@ class ThirdBody:
 
     @classmethod
     def sun(cls) -> ThirdBody:
-        """The Sun with environment.ephemeris.sun_position."""
+        """The Sun: environment.ephemeris.sun_position on 6-hour interpolation nodes."""
         from environment.ephemeris import sun_position
+        from environment.orbit._tables import InterpolatedEphemeris
 
-        return cls(c.MU_SUN, sun_position, "Sun")
+        return cls(c.MU_SUN, InterpolatedEphemeris(sun_position, 0.25), "Sun")
 
     @classmethod
     def moon(cls) -> ThirdBody:
-        """The Moon with environment.ephemeris.moon_position."""
+        """The Moon: environment.ephemeris.moon_position on 1-hour interpolation nodes."""
         from environment.ephemeris import moon_position
+        from environment.orbit._tables import InterpolatedEphemeris
 
-        return cls(c.MU_MOON, moon_position, "Moon")
+        return cls(c.MU_MOON, InterpolatedEphemeris(moon_position, 1.0 / 24.0), "Moon")
 
     def acceleration(self, r, v, jd_utc, body_position=None) -> np.ndarray:
         """Third-body perturbation (m/s², GCRF) on satellites at ``r`` (m, GCRF).

@@ -53,10 +53,7 @@ Trefethen, L. N., Weideman, J. A. C., "The exponentially convergent trapezoidal 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from environment.orbit.base import DecayError
 from environment.orbit.dsst_forces import ZonalField
@@ -94,9 +91,8 @@ class DSSTModel:
         ``acceleration(t, r (N, 3), v (N, 3), jd_utc (N,)) -> (N, 3)`` (e.g. its ``Drag``);
         evaluated at every node at the node's own time.
     third_bodies : sequence of ThirdBody
-        Point-mass bodies; their position is taken at the mean-element time, from a table
-        built by :meth:`prepare` (the ephemeris costs ~0.1 ms a call, far more than the
-        rest of a rate evaluation).
+        Point-mass bodies; their position is taken at the mean-element time (once per rate
+        evaluation; ``ThirdBody.sun()``/``.moon()`` read interpolated ephemeris tables).
     n_average : int
         Quadrature nodes of the averaging (≥ 8).
     n_short_periodic : int
@@ -116,24 +112,9 @@ class DSSTModel:
         self.third_bodies = tuple(third_bodies)
         self._big_f = TWO_PI * np.arange(int(n_average)) / int(n_average)
         self._sin_f, self._cos_f = np.sin(self._big_f), np.cos(self._big_f)
-        self._body_tables: list = []
         self._sp_offsets = TWO_PI * np.arange(int(n_short_periodic)) / int(n_short_periodic)
 
     # ---------------------------------------------------------------------------------
-    def prepare(self, t_lo: float, t_hi: float, spacing: float = 3600.0) -> None:
-        """Tabulate the third-body positions over [t_lo, t_hi] s (cubic splines with nodes
-        ``spacing`` s apart, one more beyond each end; for 1 h the error is < 0.1 m for the
-        Moon and < 2 m for the Sun, 2e-10 and 1.3e-11 of their distances)."""
-        self._body_tables = []
-        if not self.third_bodies:
-            return
-        n = max(4, math.ceil((t_hi - t_lo) / spacing) + 3)
-        grid = np.linspace(t_lo - spacing, t_hi + spacing, n)
-        jd = self.epoch.jd_utc(grid)
-        for body in self.third_bodies:
-            table = CubicSpline(grid, np.asarray(body.position(jd), dtype=float), axis=0)
-            self._body_tables.append((body, table, grid[0], grid[-1]))
-
     def _rates_at(self, el, big_f, frame, t_nodes, t_mean, forces: bool, bodies: bool) -> np.ndarray:
         """Gauss rates (…, M, 6) of the perturbations at the sample elements ``el`` (…, M, 6)
         with eccentric longitudes ``big_f`` (…, M) and frame (f, g, w) broadcastable to
@@ -197,13 +178,9 @@ class DSSTModel:
         acc = np.zeros_like(r)
         if not self.third_bodies:
             return acc
-        t = np.asarray(t, dtype=float)
-        if len(self._body_tables) != len(self.third_bodies):
-            raise RuntimeError("DSSTModel.prepare(t_lo, t_hi) must be called before using third bodies")
-        for body, table, lo, hi in self._body_tables:
-            if np.any((t < lo) | (t > hi)):
-                raise RuntimeError(f"DSSTModel: t outside the prepared span [{lo}, {hi}] s")
-            s = table(t)[..., None, :]
+        jd = self.epoch.jd_utc(np.asarray(t, dtype=float))
+        for body in self.third_bodies:
+            s = np.asarray(body.position(jd), dtype=float)[..., None, :]
             acc += body.acceleration(r, None, None, body_position=s)
         return acc
 
@@ -299,13 +276,15 @@ class DSSTModel:
         out[..., 5] += n_osc.mean(axis=-1) - np.sqrt(self.mu / a**3)
         return out
 
-    def _potential(self, r, t) -> np.ndarray:
-        """Conservative perturbing potential (zonal + third bodies at the time t), m²/s²."""
+    def _potential(self, r, t, samples: bool) -> np.ndarray:
+        """Conservative perturbing potential (zonal + third bodies at the time t), m²/s², at
+        positions r (…, 3), or at samples r (…, M, 3) of orbits at times t (…)."""
         total = self.zonal.potential(r)
         if self.third_bodies:
-            self._third_body_acceleration(r[..., None, :], t)  # checks the prepared span
-            for body, table, _, _ in self._body_tables:
-                total = total + body.potential(r, table(t))
+            jd = self.epoch.jd_utc(np.asarray(t, dtype=float))
+            for body in self.third_bodies:
+                s = np.asarray(body.position(jd), dtype=float)
+                total = total + body.potential(r, s[..., None, :] if samples else s)
         return total
 
     def energy_mean_a(self, y_mean, r, v, t=0.0) -> np.ndarray:
@@ -323,10 +302,11 @@ class DSSTModel:
         a = y_mean[..., 0]
         if self.zonal is None:
             return a
-        energy = 0.5 * np.sum(v * v, axis=-1) - self.mu / np.linalg.norm(r, axis=-1) - self._potential(r, t)
+        kepler = 0.5 * np.sum(v * v, axis=-1) - self.mu / np.linalg.norm(r, axis=-1)
+        energy = kepler - self._potential(r, t, False)
         eta, el, _ = self._zonal_eta_at_samples(y_mean)
         r_osc, _ = equinoctial_state(el + eta, self.mu)
-        mean_r = self._potential(r_osc, t).mean(axis=-1)
+        mean_r = self._potential(r_osc, t, True).mean(axis=-1)
         inv_a = -2.0 * (energy + mean_r) / self.mu - (eta[..., 0] ** 2).mean(axis=-1) / a**3
         return 1.0 / inv_a
 
