@@ -561,11 +561,14 @@ class GravityField(_EarthGravity):
         for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)):
             a, b = _differentiate(*first[i], j)
             second.append((a / r, b / r))
-        # Re[(V̄ + iW̄)(a − ib)] = a V̄ + b W̄: one complex coefficient per harmonic and output.
-        self._stacks = {
-            level: np.stack([a - 1j * b for a, b in sets], axis=-1)
-            for level, sets in ((0, [base]), (1, first), (2, second))
-        }
+        # Σ a V̄ + b W̄ as one real product: the complex table Z̄ = V̄ + iW̄ viewed as floats
+        # interleaves (V̄_nm, W̄_nm), so the coefficients interleave (a_nm, b_nm) alike.
+        self._stacks = {}
+        for level, sets in ((0, [base]), (1, first), (2, second)):
+            a = np.stack([x for x, _ in sets], axis=-1)
+            b = np.stack([y for _, y in sets], axis=-1)
+            size = a.shape[0]
+            self._stacks[level] = (size, np.stack([a, b], axis=2).reshape(size * 2 * size, -1))
         size = self.degree + 3
         n, m = np.meshgrid(np.arange(size, dtype=float), np.arange(size, dtype=float), indexing="ij")
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -581,11 +584,12 @@ class GravityField(_EarthGravity):
     def _sum(self, r_itrf, level: int) -> tuple[np.ndarray, tuple[int, ...]]:
         """Σ over the normalised solid harmonics of the stack ``level`` (0, 1, 2): (N, K)."""
         r, shape = _positions(r_itrf, "r_itrf", self._min_radius)
-        coef = self._stacks[level]
+        size, coef = self._stacks[level]
         out = np.empty((r.shape[0], coef.shape[-1]))
         for i in range(0, r.shape[0], _CHUNK):
-            z = self._harmonics(r[i : i + _CHUNK], coef.shape[0])
-            out[i : i + _CHUNK] = np.tensordot(z, coef, axes=([1, 2], [0, 1])).real
+            z = self._harmonics(r[i : i + _CHUNK], size)
+            # a real matrix product (complex BLAS calls on these small shapes are ~50x slower)
+            out[i : i + _CHUNK] = z.view(np.float64).reshape(z.shape[0], -1) @ coef
         return out, shape
 
     def _harmonics(self, r: np.ndarray, size: int) -> np.ndarray:
