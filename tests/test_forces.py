@@ -135,3 +135,18 @@ def test_drag_numerical_partials_against_analytic_velocity_partials():
     scale_height = atm.table_km[np.searchsorted(atm.table_km[:, 0], 420.0, side="right") - 1, 2] * 1e3
     corot = dadv[0] @ np.cross([0.0, 0.0, -EARTH_ROTATION_RATE], [1.0, 0.0, 0.0])
     np.testing.assert_allclose(dadr[0][:, 0], -a / scale_height + corot, rtol=1e-4)
+
+
+def test_gravity_force_honours_earth_orientation():
+    """Gravity(field, eop) uses UT1 − UTC and polar motion: equal to the field's direct GCRF
+    acceleration with the same EOP (1e-12 relative), and different from the one without."""
+    from environment.orbit.base import EarthOrientation
+
+    field = GravityField("EGM96", 8)
+    r = np.array([[7.0e6, 1.0e6, -2.0e6]])
+    eop = EarthOrientation(dut1=0.4, xp=0.2, yp=0.35)
+    a = Gravity(field, eop=eop).acceleration(0.0, r, np.zeros_like(r), JD)
+    ref = field.acceleration(r, JD, 0.4, 0.2, 0.35)
+    np.testing.assert_allclose(a, ref, rtol=1e-12)
+    a0 = Gravity(field).acceleration(0.0, r, np.zeros_like(r), JD)
+    assert np.max(np.abs(a0 - ref)) > 1e3 * np.max(np.abs(a - ref))
