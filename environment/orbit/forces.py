@@ -58,9 +58,6 @@ def _positive(value, name: str) -> float:
 class ForceModel:
     """Base class of the force models (see the module docstring for the interface)."""
 
-    exact_partials = False
-    """True when :meth:`partials` is analytic rather than a finite difference."""
-
     def acceleration(self, t, r, v, jd_utc) -> np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
 
@@ -107,8 +104,6 @@ class Gravity(ForceModel):
     :func:`environment.frames.gcrf_to_itrf`). The partials are the field's analytic gravity
     gradient; ∂a/∂v = 0.
     """
-
-    exact_partials = True
 
     def __init__(self, field=None, eop=None, rotation=None):
         self.field = PointMass() if field is None else field
@@ -257,8 +252,6 @@ class ThirdBody(ForceModel):
     -----
     Exact partials: ``∂a/∂r = μ_b/|r − s|³ (3 û ûᵀ − I)``, ``û = (r − s)/|r − s|``.
     """
-
-    exact_partials = True
 
     def __init__(self, body: str = "sun", position=None, mu: float | None = None):
         body = str(body).lower()
