@@ -78,7 +78,7 @@ MODELS = {
 """Built-in coefficient files: name -> (path, GM or None if in the file, R or None)."""
 
 _TIME_VARIABLE_KEYS = ("gfct", "trnd", "dot", "acos", "asin")
-_CHUNK = 128  # points per harmonic table: bounds memory to _CHUNK·(n_max+3)² complex values
+_TABLE_BUDGET = 2**17  # complex harmonics per chunk of points (2 MB): keeps each table in cache
 
 
 # --------------------------------------------------------------------------- input checks
@@ -586,10 +586,11 @@ class GravityField(_EarthGravity):
         r, shape = _positions(r_itrf, "r_itrf", self._min_radius)
         size, coef = self._stacks[level]
         out = np.empty((r.shape[0], coef.shape[-1]))
-        for i in range(0, r.shape[0], _CHUNK):
-            z = self._harmonics(r[i : i + _CHUNK], size)
+        chunk = int(np.clip(_TABLE_BUDGET // size**2, 16, 256))
+        for i in range(0, r.shape[0], chunk):
+            z = self._harmonics(r[i : i + chunk], size)
             # a real matrix product (complex BLAS calls on these small shapes are ~50x slower)
-            out[i : i + _CHUNK] = z.view(np.float64).reshape(z.shape[0], -1) @ coef
+            out[i : i + chunk] = z.view(np.float64).reshape(z.shape[0], -1) @ coef
         return out, shape
 
     def _harmonics(self, r: np.ndarray, size: int) -> np.ndarray:
