@@ -77,6 +77,8 @@ def test_jacobians_match_finite_differences(model, point):
     step = lambda z: np.array(F(z, u, env)).ravel()  # noqa: E731
     Fx = _fd_jacobian(step, x, np.maximum(np.abs(x), 1e-3) * 1e-6)
     assert np.abs(np.array(dF(x, u, env)[0]) - Fx).max() <= 1e-6
+    Fu = _fd_jacobian(lambda z: np.array(F(x, z, env)).ravel(), u, np.maximum(np.abs(u), 1e-3) * 1e-6)
+    assert np.abs(np.array(dF(x, u, env)[1]) - Fu).max() <= 1e-6 * np.abs(Fu).max()
 
 
 def test_torques_output_is_each_disturbance(model, point):
@@ -100,7 +102,8 @@ def test_torques_output_is_each_disturbance(model, point):
 
 def test_torque_free_motion_conserves_momentum_and_energy():
     """1000 s of torque-free gyrostat motion, RK4 at 0.01 s (one mapaccum call): inertial
-    angular momentum and kinetic energy constant to 1e-9 relative (observed ~1e-13)."""
+    angular momentum and kinetic energy constant to 1e-9 relative (observed 6e-14 and
+    4e-15)."""
     sc = _spacecraft()
     model = SpacecraftModel(sc, disturbances=())
     x0 = model.pack_state([0.8, 0.2, -0.4, np.sqrt(1 - 0.84)], [0.05, -0.1, 0.08], [2e-4, -1e-4, 3e-4, 1e-4])
@@ -116,6 +119,11 @@ def test_torque_free_motion_conserves_momentum_and_energy():
         H = inertial_momentum(xk[:4], J, xk[4:7], A, xk[7:])
         assert np.linalg.norm(H - H0) / np.linalg.norm(H0) < 1e-9
         assert abs(kinetic_energy(J, xk[4:7], iw, xk[7:]) - E0) / E0 < 1e-9
+        # with no motor torque h_w is constant, so the body part ½ ωᵀJω is conserved by
+        # itself; checked separately because the wheel term dominates E0 here
+        assert (
+            abs(kinetic_energy(J, xk[4:7]) - kinetic_energy(J, x0[4:7])) / kinetic_energy(J, x0[4:7]) < 1e-9
+        )
     # the motion is not trivial: the body rate changed direction substantially
     assert np.linalg.norm(X[-1, 4:7] - x0[4:7]) > 0.01
 
@@ -158,7 +166,7 @@ def test_linearisation_matches_nonlinear_flow(point):
     errors (ε = 1e-5) and inputs. The reference rotates and carries wheel momentum; the
     smooth facet model keeps the flow differentiable. Agreement: 1e-6 of max|A| overall and
     1e-4 of the block's own scale for the environmental stiffness block ∂δω̇/∂δθ
-    (observed 5e-7 and 3e-6)."""
+    (observed 5e-7 and 3e-7)."""
     model = SpacecraftModel(_spacecraft(), smooth=True)
     x0, u0, env = point
     lin = model.linearize(x0, u0, env, dt=0.5)
@@ -267,3 +275,29 @@ def test_bad_model_arguments_are_named(model):
         model.linearize(np.zeros(10), np.zeros(7), np.zeros(15))
     with pytest.raises(TypeError, match="not a symbolic.spacecraft.Spacecraft"):
         SpacecraftModel("cubesat")
+
+
+def test_step_jacobians_equal_the_automatic_derivative(model, point):
+    """The chain-rule RK4 sensitivities equal CasADi's Jacobian of the expanded step (2 sub-steps)."""
+    x, u, env = point
+    F = model.discrete(0.2, substeps=2)
+    xs, us, es = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu), ca.SX.sym("e", 15)
+    xn = F(xs, us, es)
+    auto = ca.Function("auto", [xs, us, es], [ca.jacobian(xn, xs), ca.jacobian(xn, us)])
+    for a, b in zip(model.step_jacobians(0.2, substeps=2)(x, u, env), auto(x, u, env), strict=True):
+        a, b = np.array(a), np.array(b)
+        assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
+
+
+def test_torque_budget_batches_the_torques(model, point):
+    x, u, env = point
+    q2 = np.array([0.6, 0.0, 0.8, 0.0])
+    X = np.vstack([x, np.concatenate([q2, x[4:]])])
+    budget = model.torque_budget(X, u, env)
+    assert set(budget) == set(TORQUE_NAMES) and budget["total"].shape == (2, 3)
+    for k, xk in enumerate(X):
+        single = [np.array(t).ravel() for t in model.torques(xk, u, env)]
+        for name, t in zip(TORQUE_NAMES, single, strict=True):
+            assert np.array_equal(budget[name][k], t)
+    with pytest.raises(ValueError, match="env: expected shape"):
+        model.torque_budget(X, u, env[:10])
