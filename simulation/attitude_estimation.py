@@ -1,0 +1,244 @@
+"""On-board attitude determination: the MEKF or the UKF as a flight-software estimator.
+
+:class:`AttitudeEstimator` plugs into :class:`simulation.flight_software.ModularFlightSoftware`
+(``setup(context)``, ``update(t, measurements) -> Estimate``). It reads the spacecraft's
+sensor configuration for the noise model, starts the filter with Davenport's q-method from
+the magnetometer and the coarse-sun-sensor Sun vector at the first sunlit step (or from a
+given attitude), then at every step propagates with the gyro and applies, in turn, the
+magnetometer, coarse-sun-sensor, fine-sun-sensor and star-tracker updates that have a new
+valid sample. In eclipse (the on-board model's flag) no Sun update is made.
+
+The on-board references are those of :class:`simulation.flight_software.Reference`: the
+on-board IGRF field and the Sun direction. Coarse-sun-sensor outputs are normalised by their
+full-Sun scale and the Sun distance; the albedo part can be predicted on board with
+:class:`environment.albedo.Albedo` at the estimated attitude and subtracted
+(``albedo_correction``), or left as measurement error.
+
+References
+----------
+Markley, F. L. & Crassidis, J. L., *Fundamentals of Spacecraft Attitude Determination and
+Control*, Springer, 2014, §6.2 (MEKF), §5.3 (q-method initialisation).
+Bhanderi, D. D. V., "Spacecraft attitude determination with Earth albedo corrected sun
+sensor measurements", PhD thesis, Aalborg University, 2005.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from environment.constants import AU, SOLAR_FLUX_1AU
+from environment.ephemeris import sun_position
+from estimators.deterministic import q_method
+from estimators.mekf import MEKF, GyroNoise
+from estimators.ukf import UKF
+from simulation.flight_software import Estimate, Measurements
+from simulation.sensors import _sensor_frame
+from symbolic.quaternion import rotate
+
+__all__ = ["AttitudeEstimator", "css_sun_vector"]
+
+FILTERS = {"mekf": MEKF, "ukf": UKF}
+
+
+def css_sun_vector(outputs, normals, threshold: float = 0.05):
+    """Sun direction (body, unit) from coarse-sun-sensor outputs by least squares.
+
+    Solves ``N_lit s = z_lit`` over the photodiodes whose normalised output exceeds
+    ``threshold``; returns None when they do not span three dimensions (fewer than three
+    non-coplanar lit photodiodes).
+    """
+    z = np.asarray(outputs, dtype=float)
+    n = np.asarray(normals, dtype=float)
+    lit = z > threshold
+    if lit.sum() < 3:
+        return None
+    a = n[lit]
+    if np.linalg.matrix_rank(a, tol=1e-6) < 3:
+        return None
+    s, *_ = np.linalg.lstsq(a, z[lit], rcond=None)
+    norm = np.linalg.norm(s)
+    return s / norm if norm > 0 else None
+
+
+class AttitudeEstimator:
+    """MEKF or UKF attitude and gyro-bias estimation from the spacecraft's sensors.
+
+    Parameters
+    ----------
+    filter : {"mekf", "ukf"}
+        The filter.
+    q0 : array_like, shape (4,), optional
+        Initial attitude (body → GCRF); default: q-method at the first sunlit step.
+    bias0 : array_like, shape (3,)
+        Initial gyro-bias estimate, rad/s.
+    initial_sigma_deg, initial_bias_sigma_deg_s : float
+        One-sigma initial attitude (deg, per axis) and bias (deg/s, per axis) uncertainty.
+    mag_sigma_T : float, optional
+        Magnetometer error per axis used by the filter, T; default: the root sum square of
+        the sensor noise, its quantisation, its bias and its scale-factor and misalignment
+        errors at 50 µT, and ``model_error_T`` for the on-board IGRF's truncation.
+    model_error_T : float
+        Field model error of the on-board IGRF, T per axis.
+    css_sigma : float, optional
+        Normalised coarse-sun-sensor error; default: the sensor noise and quantisation,
+        plus 0.1 (of full Sun) without albedo correction.
+    albedo_correction : bool
+        Predict the albedo on each photodiode on board (TOMS map, 5° cells) and subtract it.
+    estimate_mag_bias : bool
+        MEKF only: estimate a magnetometer bias too.
+    gate_probability : float or None
+        Innovation gate of the filter.
+    record : bool
+        Keep every step's ``(t, q, bias, P)`` in :attr:`history` (for consistency analyses
+        such as NEES, which need the full covariance, not the logged diagonal).
+    """
+
+    def __init__(self, filter: str = "mekf", q0=None, bias0=(0.0, 0.0, 0.0), initial_sigma_deg: float = 10.0,
+                 initial_bias_sigma_deg_s: float = 0.5, mag_sigma_T: float | None = None,
+                 model_error_T: float = 100e-9, css_sigma: float | None = None,
+                 albedo_correction: bool = False, estimate_mag_bias: bool = False,
+                 gate_probability: float | None = 0.9999, record: bool = False):
+        if filter not in FILTERS:
+            raise ValueError(f"filter={filter!r}: expected one of {sorted(FILTERS)}")
+        if estimate_mag_bias and filter != "mekf":
+            raise ValueError("estimate_mag_bias is available with filter='mekf' only")
+        self.kind = filter
+        self.q0 = None if q0 is None else np.asarray(q0, dtype=float)
+        self.bias0 = np.asarray(bias0, dtype=float)
+        if self.bias0.shape != (3,):
+            raise ValueError(f"bias0: expected 3 rates (rad/s), got {bias0!r}")
+        self.sig0 = math.radians(initial_sigma_deg)
+        self.bsig0 = math.radians(initial_bias_sigma_deg_s)
+        self.mag_sigma = mag_sigma_T
+        self.model_error = model_error_T
+        self.css_sigma = css_sigma
+        self.albedo_correction = albedo_correction
+        self.estimate_mag_bias = estimate_mag_bias
+        self.gate_probability = gate_probability
+        self.record = record
+        self.history: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
+        self.filter = None
+
+    # --- configuration ------------------------------------------------------------------
+    def setup(self, context) -> None:
+        """Read the sensor configuration (noise, photodiode normals) from the context."""
+        self.context = context
+        sensors = context.spacecraft.sensors
+        if sensors.gyro is None:
+            raise ValueError("AttitudeEstimator: the gyro-driven filter needs a gyro (none fitted)")
+        g = sensors.gyro
+        # a first-order Gauss-Markov bias of variance σ_b² and time constant τ drives the
+        # bias like a rate random walk of density 2σ_b²/τ over times shorter than τ
+        rrw = math.sqrt(g.rrw**2 + (2.0 * g.bias_instability**2 / g.bias_correlation_time
+                                    if g.bias_instability > 0 else 0.0))
+        self.gyro_noise = GyroNoise(max(g.arw, 1e-7), max(rrw, 1e-9))
+        m = sensors.magnetometer
+        if m is not None and self.mag_sigma is None:
+            b_typ = 50e-6
+            terms = [m.noise, m.resolution / math.sqrt(12.0), float(np.linalg.norm(m.bias)) / math.sqrt(3),
+                     float(np.max(np.abs(m.scale_factor))) * b_typ,
+                     float(np.max(np.abs(m.misalignment))) * b_typ, self.model_error]
+            self.mag_sigma = math.sqrt(sum(x * x for x in terms))
+        css = sensors.sun_sensors
+        self.css_normals = None
+        if css is not None:
+            self.css_normals = np.asarray(css.normals, dtype=float)
+            self.css_normals /= np.linalg.norm(self.css_normals, axis=1, keepdims=True)
+            self.css_scale = css.scale
+            if self.css_sigma is None:
+                base = math.hypot(css.noise / css.scale, css.resolution / css.scale / math.sqrt(12.0))
+                self.css_sigma = math.hypot(base, 0.0 if self.albedo_correction else 0.1)
+            if self.albedo_correction:
+                from environment.albedo import Albedo
+
+                self._albedo = Albedo("toms", 5.0)
+        self.fss = sensors.fine_sun_sensor
+        self.star = sensors.star_tracker
+        self._last_star = None
+        self._star_period = 1.0 / self.star.rate if self.star is not None else math.inf
+        self._last_t = None
+        self._last_gyro = None
+        self._sun_cache = (None, None)
+
+    def _sun_gcrf(self, t: float) -> np.ndarray:
+        """Geocentric Sun position (m, GCRF), recomputed every 10 minutes (enough for 1/d²)."""
+        key = math.floor(t / 600.0)
+        if self._sun_cache[0] != key:
+            self._sun_cache = (key, np.asarray(sun_position(self.context.epoch.jd_utc(t))))
+        return self._sun_cache[1]
+
+    # --- the estimator interface --------------------------------------------------------
+    def _fresh(self, reading, t) -> bool:
+        return reading is not None and bool(np.all(reading.valid)) and abs(reading.t - t) < 1e-9
+
+    def _css_normalised(self, meas: Measurements, t: float):
+        r_sun = self._sun_gcrf(t)
+        d = float(np.linalg.norm(r_sun - meas.reference.r_gcrf))
+        return np.asarray(meas.sun_sensors.value, dtype=float) / (self.css_scale * (AU / d) ** 2)
+
+    def _start(self, t, meas: Measurements) -> bool:
+        if self.q0 is not None:
+            q0 = self.q0
+        else:
+            ref = meas.reference
+            if (ref is None or ref.eclipse or not self._fresh(meas.magnetometer, t)
+                    or self.css_normals is None or not self._fresh(meas.sun_sensors, t)):
+                return False
+            s_b = css_sun_vector(self._css_normalised(meas, t), self.css_normals)
+            if s_b is None:
+                return False
+            b_b = np.asarray(meas.magnetometer.value, dtype=float)
+            q0, _ = q_method(np.stack([b_b, s_b]), np.stack([ref.b_gcrf, ref.sun_gcrf]),
+                             [self.mag_sigma / np.linalg.norm(b_b), self.css_sigma * 2.0])
+        cls = FILTERS[self.kind]
+        P0 = np.diag([self.sig0**2] * 3 + [self.bsig0**2] * 3)
+        kwargs = dict(bias0=self.bias0, P0=P0, gate_probability=self.gate_probability,
+                      css_normals=self.css_normals)
+        if self.kind == "mekf":
+            kwargs["estimate_mag_bias"] = self.estimate_mag_bias
+            if self.estimate_mag_bias:
+                kwargs["P0"] = np.diag([self.sig0**2] * 3 + [self.bsig0**2] * 3 + [(1e-6) ** 2] * 3)
+        self.filter = cls(q0, self.gyro_noise, **kwargs)
+        return True
+
+    def update(self, t: float, meas: Measurements) -> Estimate | None:
+        """One estimation step at ``t`` (s since the epoch); None until the filter has started."""
+        gyro = meas.gyro
+        if gyro is None:
+            return None
+        w = np.asarray(gyro.value, dtype=float)
+        if self.filter is None:
+            if not self._start(t, meas):
+                self._last_t, self._last_gyro = t, w
+                return None
+        elif self._last_t is not None and t > self._last_t:
+            # the rate over the interval: mean of the readings at its ends
+            self.filter.propagate(0.5 * (w + self._last_gyro), t - self._last_t)
+        self._last_t, self._last_gyro = t, w
+        f = self.filter
+        ref = meas.reference
+        if ref is not None and self._fresh(meas.magnetometer, t):
+            f.update_magnetometer(np.asarray(meas.magnetometer.value, float), ref.b_gcrf, self.mag_sigma)
+        if ref is not None and not ref.eclipse:
+            if self.css_normals is not None and self._fresh(meas.sun_sensors, t):
+                z = self._css_normalised(meas, t)
+                alb = None
+                if self.albedo_correction:
+                    normals_gcrf = rotate(f.q, self.css_normals)
+                    alb = self._albedo.irradiance(ref.r_gcrf, self._sun_gcrf(t), self.context.epoch.jd_utc(t),
+                                                  normals_gcrf)[0] / SOLAR_FLUX_1AU
+                f.update_css(z, ref.sun_gcrf, self.css_sigma, albedo=alb)
+        if ref is not None and self.star is not None and self._fresh(meas.star_tracker, t):
+            sig = np.array([self.star.noise_cross, self.star.noise_cross, self.star.noise_about])
+            frame = _sensor_frame(self.star.boresight, self.star.x_axis)
+            sig_b = np.sqrt(np.diag(frame.T @ np.diag(sig**2) @ frame))
+            # the first attitude after an outage is not gated: the drifted prior is the outlier
+            reacquired = self._last_star is None or t - self._last_star > 1.5 * self._star_period
+            f.update_star_tracker(np.asarray(meas.star_tracker.value, float), sig_b, gate=not reacquired)
+            self._last_star = t
+        if self.record:
+            self.history.append((t, f.q.copy(), f.bias.copy(), f.P.copy()))
+        return Estimate(q=f.q.copy(), omega=w - f.bias, bias=f.bias.copy(), cov_diag=np.diag(f.P).copy())
+
