@@ -77,6 +77,19 @@ def _skew(v):
     )
 
 
+def farrenkopf_process_noise(n: int, dt, sigma_v, sigma_u):
+    """Discrete process noise (n×n, CasADi) of ``[δθ, δβ, …]`` over ``dt`` for a gyro with
+    angle random walk ``σ_v`` and rate random walk ``σ_u`` (Markley & Crassidis 2014, eq. 6.93);
+    states past the sixth (a magnetometer bias) get none."""
+    eye = ca.SX.eye(3)
+    Q = ca.SX.zeros(n, n)
+    Q[:3, :3] = (sigma_v**2 * dt + sigma_u**2 * dt**3 / 3.0) * eye
+    Q[:3, 3:6] = -(sigma_u**2 * dt * dt / 2.0) * eye
+    Q[3:6, :3] = -(sigma_u**2 * dt * dt / 2.0) * eye
+    Q[3:6, 3:6] = sigma_u**2 * dt * eye
+    return Q
+
+
 @cache
 def _propagation_function(n: int) -> ca.Function:
     """CasADi ``(q, β, ω_meas, dt, P, σ_v, σ_u) -> (q⁺, P⁺)`` of one gyro-driven step."""
@@ -109,11 +122,7 @@ def _propagation_function(n: int) -> ca.Function:
     phi = ca.SX.eye(n)
     phi[:3, :3] = phi11
     phi[:3, 3:6] = phi12
-    Q = ca.SX.zeros(n, n)
-    Q[:3, :3] = (sv**2 * dt + su**2 * dt**3 / 3.0) * eye
-    Q[:3, 3:6] = -(su**2 * dt * dt / 2.0) * eye
-    Q[3:6, :3] = -(su**2 * dt * dt / 2.0) * eye
-    Q[3:6, 3:6] = su**2 * dt * eye
+    Q = farrenkopf_process_noise(n, dt, sv, su)
     P_next = ca.mtimes([phi, P, phi.T]) + Q
     P_next = 0.5 * (P_next + P_next.T)
     return ca.Function(

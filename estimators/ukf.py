@@ -23,7 +23,7 @@ import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints
 
 from estimators.gating import InnovationGate
-from estimators.mekf import GyroNoise, UpdateResult
+from estimators.mekf import GyroNoise, UpdateResult, farrenkopf_process_noise
 from symbolic.fast import FastFunction
 from symbolic.measurements import sun_sensor_cosine_model, vector_model
 from symbolic.quaternion import normalize, qconj, qexp, qmul
@@ -84,12 +84,7 @@ def _propagation_function(wm_w, wc_w, spread: float) -> ca.Function:
     q0p = qs[:, 0]
     dX = ca.vertcat(rel.map(_NSIG)(q0p, qs), bs - ca.repmat(beta, 1, _NSIG))
     mean = ca.mtimes(dX, ca.DM(wm_w))
-    eye = ca.SX.eye(3)
-    Q = ca.SX.zeros(_N, _N)  # Farrenkopf process noise of the error state, as in the MEKF
-    Q[:3, :3] = (sv**2 * dt + su**2 * dt**3 / 3.0) * eye
-    Q[:3, 3:] = -(su**2 * dt * dt / 2.0) * eye
-    Q[3:, :3] = -(su**2 * dt * dt / 2.0) * eye
-    Q[3:, 3:] = su**2 * dt * eye
+    Q = farrenkopf_process_noise(_N, dt, sv, su)  # as in the MEKF, added after the spread
     P_next = _weighted_cov(dX, mean, ca.DM(wc_w)) + Q
     outs = [normalize(qmul(q0p, grp_to_quaternion(mean[:3]))), beta + mean[3:], 0.5 * (P_next + P_next.T)]
     return ca.Function(

@@ -30,7 +30,7 @@ import erfa
 import numpy as np
 
 from environment.constants import JD_J2000, SECONDS_PER_DAY
-from environment.frames import gcrf_to_itrf
+from environment.frames import _rot3, gcrf_to_itrf
 
 _MARGIN_DAYS = 1.0
 _OFFSETS = np.arange(-1, 3)
@@ -77,18 +77,6 @@ class _LagrangeTable:
         i = np.floor(u).astype(int)
         w = np.stack(_weights(u - i), axis=-1)
         return np.einsum("...k,...kj->...j", w, self._values[i[..., None] + _OFFSETS])
-
-
-def _rot3(theta) -> np.ndarray:
-    """Passive rotation about z by ``theta`` (rad), (..., 3, 3) (the convention of frames)."""
-    c, s = np.cos(theta), np.sin(theta)
-    m = np.zeros(np.shape(theta) + (3, 3))
-    m[..., 0, 0] = c
-    m[..., 0, 1] = s
-    m[..., 1, 0] = -s
-    m[..., 1, 1] = c
-    m[..., 2, 2] = 1.0
-    return m
 
 
 class EarthRotationTable:
