@@ -1,0 +1,17 @@
+"""The README's Python example runs as written (executable documentation)."""
+
+import pathlib
+import re
+
+README = pathlib.Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_readme_python_blocks_run():
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    assert blocks, "the README has no Python example"
+    for code in blocks:
+        namespace: dict = {}
+        exec(compile(code, str(README), "exec"), namespace)  # noqa: S102
+    # the example's last result: the default scenario detumbles within 3000 s
+    assert namespace["results"].summary["detumble_time_s"] is not None
+    assert namespace["b"].shape == (600, 3)
