@@ -31,43 +31,9 @@ from simulation.sensors import (
     SensorSuiteConfig,
     StarTrackerConfig,
 )
+from symbolic.spacecraft import Facet, box_facets
 
-__all__ = ["FacetConfig", "SpacecraftConfig", "box_facets", "spacecraft_from_table"]
-
-
-@dataclass(frozen=True)
-class FacetConfig:
-    """One flat outer surface (drag and radiation pressure).
-
-    area m²; normal (3,) outward unit, body; center_of_pressure (3,) m from the centre of
-    mass, body; drag_coefficient -; absorbed, specular, diffuse: optical fractions summing
-    to 1 [2]_.
-    """
-
-    area: float
-    normal: tuple
-    center_of_pressure: tuple
-    drag_coefficient: float = 2.2
-    absorbed: float = 0.6
-    specular: float = 0.1
-    diffuse: float = 0.3
-
-
-def box_facets(size, com_offset=(0.0, 0.0, 0.0), **surface) -> tuple[FacetConfig, ...]:
-    """The six faces of a box of edge lengths ``size`` (m) centred on the geometric centre,
-    with the centre of mass at ``com_offset`` (m, body) from it."""
-    size = np.asarray(size, dtype=float)
-    com = np.asarray(com_offset, dtype=float)
-    out = []
-    for axis in range(3):
-        other = [i for i in range(3) if i != axis]
-        area = float(size[other[0]] * size[other[1]])
-        for sign in (1.0, -1.0):
-            n = np.zeros(3)
-            n[axis] = sign
-            cp = n * size[axis] / 2.0 - com
-            out.append(FacetConfig(area, tuple(n), tuple(cp), **surface))
-    return tuple(out)
+__all__ = ["SpacecraftConfig", "spacecraft_from_table"]
 
 
 @dataclass(frozen=True)
@@ -81,7 +47,8 @@ class SpacecraftConfig:
         kg.
     inertia : (3, 3) kg·m²
         About the centre of mass, body frame (symmetric positive definite).
-    facets : tuple of FacetConfig
+    facets : tuple of symbolic.spacecraft.Facet
+        Outer surfaces (drag and radiation pressure), centres of pressure from the centre of mass.
     residual_dipole : (3,) A·m²
         Uncompensated magnetic dipole, body frame.
     magnetorquer : MagnetorquerConfig or None
@@ -117,18 +84,12 @@ class SpacecraftConfig:
         """The :class:`symbolic.spacecraft.Spacecraft` of this description."""
         from symbolic import spacecraft as sc
 
-        facets = [
-            sc.Facet(area=f.area, normal=f.normal, center_of_pressure=f.center_of_pressure,
-                     drag_coefficient=f.drag_coefficient, absorbed=f.absorbed,
-                     specular=f.specular, diffuse=f.diffuse)
-            for f in self.facets
-        ]
         wheels = [
             sc.Wheel(axis=w.axis, inertia=w.inertia, max_torque=w.max_torque,
                      max_speed=w.max_speed, name=w.name)
             for w in self.wheels
         ]
-        return sc.Spacecraft(mass=self.mass, inertia=np.asarray(self.inertia), facets=facets,
+        return sc.Spacecraft(mass=self.mass, inertia=np.asarray(self.inertia), facets=self.facets,
                              wheels=wheels, max_dipole=self.max_dipole,
                              residual_dipole=np.asarray(self.residual_dipole))
 
@@ -169,7 +130,7 @@ def _surface(t: Table | None, defaults: dict) -> dict:
 _SURFACE = {"drag_coefficient": 2.2, "absorbed": 0.6, "specular": 0.1, "diffuse": 0.3}
 
 
-def _facets(t: Table, com: np.ndarray) -> tuple[FacetConfig, ...]:
+def _facets(t: Table, com: np.ndarray) -> tuple[Facet, ...]:
     box = t.table("box")
     listed = t.tables("facets")
     if (box is None) == (not listed):
@@ -178,13 +139,13 @@ def _facets(t: Table, com: np.ndarray) -> tuple[FacetConfig, ...]:
         size = box.vector("size", "length", positive=True)
         surf = _surface(box, _SURFACE)
         box.finish()
-        return box_facets(size, com, **surf)
+        return box_facets(*size, com_offset=com, **surf)
     out = []
     for f in listed:
-        out.append(FacetConfig(
+        out.append(Facet(
             area=f.number("area", "area", positive=True),
-            normal=tuple(f.vector("normal", unit_norm=True)),
-            center_of_pressure=tuple(f.vector("center_of_pressure", "length")),
+            normal=f.vector("normal", unit_norm=True),
+            center_of_pressure=f.vector("center_of_pressure", "length"),
             **_surface(f, _SURFACE),
         ))
         f.finish()
