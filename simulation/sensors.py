@@ -78,18 +78,11 @@ class Reading:
 
 
 def misalignment_matrix(angles) -> np.ndarray:
-    """Rotation matrix (sensor axes → body axes) of a small misalignment rotation vector (rad).
+    """Rotation matrix (sensor axes → body axes) of a small misalignment rotation vector (rad),
+    ``exp`` of the rotation vector (Markley & Crassidis 2014, ch. 2) via :mod:`symbolic.quaternion`."""
+    from symbolic.quaternion import qexp, to_matrix
 
-    Rodrigues' formula ``R = I + sin θ K + (1 − cos θ) K²`` of the rotation vector ``angles``
-    (Markley & Crassidis 2014, ch. 2).
-    """
-    a = np.asarray(angles, dtype=float)
-    theta = float(np.linalg.norm(a))
-    if theta == 0.0:
-        return np.eye(3)
-    k = a / theta
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(theta) * kx + (1.0 - math.cos(theta)) * kx @ kx
+    return np.asarray(to_matrix(qexp(np.asarray(angles, dtype=float))), dtype=float)
 
 
 def quantise(x: np.ndarray, step: float) -> np.ndarray:

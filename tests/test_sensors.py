@@ -49,7 +49,9 @@ def test_gyro_bias_scale_misalignment_saturation_quantisation():
                        misalignment=(0.0, 0.0, math.radians(1.0)), range=0.5, resolution=1e-5)
     g = S.Gyro(cfg, np.random.default_rng(0))
     w = np.array([0.1, 0.2, -0.3])
-    rot = S.misalignment_matrix([0.0, 0.0, math.radians(1.0)])
+    c, s1 = math.cos(math.radians(1.0)), math.sin(math.radians(1.0))
+    rot = np.array([[c, -s1, 0.0], [s1, c, 0.0], [0.0, 0.0, 1.0]])  # sensor -> body, about z
+    np.testing.assert_allclose(S.misalignment_matrix([0.0, 0.0, math.radians(1.0)]), rot, atol=1e-16)
     expect = np.diag([1.01, 1.0, 0.98]) @ rot.T @ w + np.array(cfg.bias)
     r = g.measure(0.0, w)
     np.testing.assert_allclose(r.value, np.round(expect / 1e-5) * 1e-5, atol=1e-15)
