@@ -4,7 +4,7 @@ One orbit (≈ 96.5 min) with a 0.1 s dynamics step, IGRF degree 13, all four di
 torques, Earth albedo on six coarse sun sensors, magnetometer and gyro, B-dot flight
 software (the estimator and controller helpers are not in this build), at 1 Hz and at
 10 Hz flight software; the environment evaluated every 1 s (interpolated) and at every
-0.1 s step. Then a one-day run: wall time and peak traced memory (tracemalloc).
+0.1 s step (the default). Then a one-day run: wall time and peak traced memory (tracemalloc).
 Wall times include building the model (the compiled dynamics come from the on-disk cache,
 warmed by the first run).
 """
@@ -35,8 +35,8 @@ def run() -> list[Row]:
     simulate(base.replace(duration=10.0), progress=False)  # compile / warm the cache
     rows = []
     cases = [
-        ("1 orbit, 0.1 s dynamics, 1 Hz FSW, environment every 1 s", base),
-        ("1 orbit, 0.1 s dynamics, 1 Hz FSW, environment every 0.1 s", base.replace(env_step=0.1)),
+        ("1 orbit, 0.1 s dynamics, 1 Hz FSW, environment every 0.1 s", base),
+        ("1 orbit, 0.1 s dynamics, 1 Hz FSW, environment every 1 s", base.replace(env_step=1.0)),
         ("1 orbit, 0.1 s dynamics, 10 Hz FSW",
          base.replace(fsw_period=0.1, log_period=0.1, env_step=0.1)),
     ]
