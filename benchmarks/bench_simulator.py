@@ -2,8 +2,8 @@
 
 One orbit (≈ 96.5 min) with a 0.1 s dynamics step, IGRF degree 13, all four disturbance
 torques, Earth albedo on six coarse sun sensors, magnetometer and gyro, B-dot flight
-software (the estimator and controller helpers are not in this build), at 1 Hz and at
-10 Hz flight software; the environment evaluated every 1 s (interpolated) and at every
+software alone and with the on-board MEKF in the loop, at 1 Hz and at 10 Hz flight
+software; the environment evaluated every 1 s (interpolated) and at every
 0.1 s step (the default). Then a one-day run: wall time and peak traced memory (tracemalloc).
 Wall times include building the model (the compiled dynamics come from the on-disk cache,
 warmed by the first run).
@@ -19,12 +19,32 @@ from simulation.scenario import Scenario
 from simulation.simulator import run as simulate
 
 
-def _best(scenario, repeat: int = 3) -> tuple[float, float, object]:
+class _BDotController:
+    """The B-dot flight software as the controller of a modular flight software."""
+
+    def setup(self, context):
+        from simulation.flight_software import BDot
+
+        self.fsw = BDot()
+        self.fsw.setup(context)
+
+    def command(self, t, measurements, estimate):
+        return self.fsw.step(t, measurements)
+
+
+def _mekf_bdot():
+    from simulation.attitude_estimation import AttitudeEstimator
+    from simulation.flight_software import Mode, ModularFlightSoftware
+
+    return ModularFlightSoftware([Mode("detumble", _BDotController(), AttitudeEstimator("mekf"))])
+
+
+def _best(scenario, repeat: int = 3, fsw=None) -> tuple[float, float, object]:
     """Best wall time and best process CPU time (s) of ``repeat`` runs, and the last result."""
     best, cpu, res = float("inf"), float("inf"), None
     for _ in range(repeat):
         t0, c0 = time.perf_counter(), time.process_time()
-        res = simulate(scenario, progress=False)
+        res = simulate(scenario, progress=False, flight_software=fsw() if fsw else None)
         best = min(best, time.perf_counter() - t0)
         cpu = min(cpu, time.process_time() - c0)
     return best, cpu, res
@@ -40,8 +60,15 @@ def run() -> list[Row]:
         ("1 orbit, 0.1 s dynamics, 10 Hz FSW",
          base.replace(fsw_period=0.1, log_period=0.1, env_step=0.1)),
     ]
-    for name, scn in cases:
-        wall, cpu, res = _best(scn)
+    try:  # the on-board MEKF plug-in (simulation.attitude_estimation), when present
+        import simulation.attitude_estimation  # noqa: F401
+
+        cases.append(("1 orbit, 0.1 s dynamics, 1 Hz FSW: MEKF (gyro, magnetometer, CSS) + B-dot",
+                      base, _mekf_bdot))
+    except ImportError:
+        pass
+    for name, scn, *fsw in cases:
+        wall, cpu, res = _best(scn, fsw=fsw[0] if fsw else None)
         steps = res.summary["dynamics_steps"]
         rows.append(Row("simulator", name, wall, "s",
                         f"CPU {cpu:.2f} s, {wall / steps * 1e6:.1f} us/dynamics step, "
