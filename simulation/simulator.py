@@ -216,6 +216,13 @@ class _Chunk:
             on_fsw = np.all(np.abs(ta - t_grid[0] - fsw_idx * period) < 1e-9)
             self.albedo = albedo_sources(ta, env.r[idx], env.r_sun[idx], env.jd_utc[idx], scn.environment,
                                          gcrf_to_itrf=rot[fsw_idx] if on_fsw else None)
+            # the nearest source set of each flight-software instant of the chunk
+            t_fsw = t_grid[k]
+            if len(ta) == 1:
+                self.albedo_k = np.zeros(len(k), dtype=int)
+            else:
+                hi = np.clip(np.searchsorted(ta, t_fsw), 1, len(ta) - 1)
+                self.albedo_k = np.where(ta[hi] - t_fsw < t_fsw - ta[hi - 1], hi, hi - 1)
             self.albedo_t = ta
 
 
@@ -341,8 +348,7 @@ def run(scenario: Scenario, progress: bool = True, flight_software=None, compile
                 elif name == "sun_sensors":
                     alb = None
                     if with_albedo:
-                        ka = int(round((t - ch.albedo_t[0]) / scn.albedo_step))
-                        alb = ch.albedo.on_normals(ka, s.normals @ rot.T)
+                        alb = ch.albedo.on_normals(ch.albedo_k[j], s.normals @ rot.T)
                     rd = s.measure(t, s_b, env.nu[k], env.sun_distance[k], alb)
                 elif name == "fine_sun_sensor":
                     rd = s.measure(t, s_b, env.nu[k])

@@ -214,3 +214,19 @@ def test_disturbed_motion_matches_rollout_with_each_substep_environment():
     xs_rev = np.asarray(model.rollout(s.dt, n)(np.concatenate([s.q0, s.omega0]), np.zeros((3, n)),
                                                env[::-1].T)).T
     assert np.abs(xs_rev[s.substeps - 1 :: s.substeps][:-1, 4:7] - res.omega[1:]).max() > 1e-9
+
+
+def test_albedo_source_sets_are_the_nearest_in_time():
+    """With a 7 s albedo step (not dividing the 600 s chunk) each flight-software instant uses
+    the source set nearest in time, the chunk's first instant included."""
+    from environment.magnetic import IGRF
+    from simulation.simulator import _Chunk
+
+    s = short(30.0, albedo_step=7.0, env_step=1.0)
+    s = s.replace(environment=dataclasses.replace(s.environment, albedo=True))
+    prop, offset = s.orbit.build(s.epoch)
+    ch = _Chunk(s, prop, offset, IGRF(1), 3, 25, True)  # FSW instants 3 … 28 s
+    t_fsw = np.arange(3, 29, 1.0)
+    np.testing.assert_array_equal(ch.albedo_t, [3.0, 7.0, 14.0, 21.0, 28.0])
+    nearest = np.abs(t_fsw[:, None] - ch.albedo_t[None, :]).argmin(axis=1)
+    np.testing.assert_array_equal(ch.albedo_k, nearest)
