@@ -119,7 +119,7 @@ class _RowStream:
         return out[0] if n is None else out
 
 
-def _NormalStream(rng: np.random.Generator, width: int) -> _RowStream:
+def _normal_stream(rng: np.random.Generator, width: int) -> _RowStream:
     """Standard normal draws, ``width`` per row."""
     return _RowStream(lambda n: rng.standard_normal((n, width)))
 
@@ -449,7 +449,7 @@ class FineSunSensor:
     def __init__(self, config: FineSunSensorConfig, rng: np.random.Generator):
         _check_rate(config.rate, "fine_sun_sensor")
         self.config = config
-        self._noise = _NormalStream(rng, 2)
+        self._noise = _normal_stream(rng, 2)
         self.period = 1.0 / config.rate
         self.frame = _sensor_frame(config.boresight, config.x_axis)
         self._cos_fov = math.cos(config.fov)
@@ -504,7 +504,7 @@ class StarTracker:
     def __init__(self, config: StarTrackerConfig, rng: np.random.Generator):
         _check_rate(config.rate, "star_tracker")
         self.config = config
-        self._noise = _NormalStream(rng, 3)
+        self._noise = _normal_stream(rng, 3)
         self.period = 1.0 / config.rate
         self.frame = _sensor_frame(config.boresight, config.x_axis)
         self._sigma = np.array([config.noise_cross, config.noise_cross, config.noise_about])
@@ -566,7 +566,7 @@ class GPS:
     def __init__(self, config: GPSConfig, rng: np.random.Generator):
         _check_rate(config.rate, "gps")
         self.config = config
-        self._noise = _NormalStream(rng, 6)
+        self._noise = _normal_stream(rng, 6)
         self.period = 1.0 / config.rate
         self._sigma = np.array([config.position_noise] * 3 + [config.velocity_noise] * 3)
 
