@@ -100,6 +100,11 @@ class Results:
     summary: dict
     meta: dict = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        n = len(self.data.get("t", ()))
+        return (f"Results({self.summary.get('scenario', '')!r}, {n} log instants, "
+                f"{self.summary.get('sim_duration_s', 0):g} s simulated, arrays: {', '.join(self.data)})")
+
     def __getattr__(self, name):
         data = self.__dict__.get("data", {})
         if name in data:
