@@ -1,1 +1,13 @@
-"""Attitude control: B-dot detumbling, PD and LQR pointing, MPC pointing and mode logic."""
+"""Attitude control: B-dot detumbling, PD and LQR pointing, MPC pointing and mode logic.
+
+Every controller plugs into :class:`simulation.flight_software.ModularFlightSoftware`:
+``setup(context)`` once, then ``command(t, measurements, estimate) -> Commands`` each
+flight-software step; pointing controllers expose ``q_target``.
+"""
+
+from controllers.bdot import BDot, bdot_dipole, cross_product_dipole
+from controllers.pd import PD, pd_gains
+from controllers.targets import GroundTarget, Inertial, Nadir, SunPointing, Target
+
+__all__ = ["BDot", "bdot_dipole", "cross_product_dipole", "PD", "pd_gains",
+           "Target", "Nadir", "SunPointing", "Inertial", "GroundTarget"]

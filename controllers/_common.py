@@ -1,0 +1,79 @@
+"""Helpers shared by the controllers: dipole scaling, the torquer duty cycle, attitude errors
+and the state the controllers act on.
+
+Quaternions are scalar first, body → GCRF (Hamilton); every vector is in body axes unless
+its name says otherwise.
+
+References
+----------
+.. [1] F. L. Markley, J. L. Crassidis, *Fundamentals of Spacecraft Attitude Determination
+   and Control*, Springer, 2014, sec. 7.4 (magnetic torquers), sec. 7.2 (quaternion error).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from simulation.flight_software import Commands
+from symbolic.quaternion import qconj, qmul, rotate_inv
+
+
+def scale_dipole(m, max_dipole) -> np.ndarray:
+    """Dipole ``m`` (A·m², body) scaled down as a whole until every axis is within
+    ``max_dipole`` (A·m², per axis); the direction is kept, so the torque ``m × b`` keeps
+    its direction too (clipping each axis separately would turn it)."""
+    m = np.asarray(m, dtype=float)
+    lim = np.asarray(max_dipole, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(lim > 0, np.abs(m) / np.where(lim > 0, lim, 1.0), np.where(m != 0, np.inf, 0.0))
+    worst = float(np.max(ratio))
+    if not np.isfinite(worst):
+        return np.zeros(3)
+    return m / worst if worst > 1.0 else m
+
+
+def torquer_duty(context) -> float:
+    """Fraction of the flight-software period the coils are on: ``1 − off_time/P`` when the
+    magnetometer and torquers are time-shared (:class:`simulation.actuators.Magnetorquers`),
+    else 1. The dynamics see the period mean ``duty · m``."""
+    sc = getattr(context, "spacecraft", None)
+    mtq = getattr(sc, "magnetorquer", None)
+    if mtq is None or not mtq.time_sharing:
+        return 1.0
+    return 1.0 - float(mtq.off_time) / float(context.period)
+
+
+def attitude_error(q_ref, q) -> np.ndarray:
+    """Error quaternion ``δq = q_ref* ⊗ q`` (body → reference frame), sign chosen so that
+    ``δq₀ ≥ 0`` (the shorter of the two rotations). Shapes (4,) or (N, 4)."""
+    dq = np.asarray(qmul(qconj(q_ref), q), dtype=float)
+    return np.where(dq[..., :1] < 0.0, -dq, dq)
+
+
+def reference_rate_body(q_ref, q, omega_ref) -> np.ndarray:
+    """The reference rate ``ω_ref`` (rad/s, reference axes) expressed in body axes."""
+    return np.asarray(rotate_inv(attitude_error(q_ref, q), omega_ref), dtype=float)
+
+
+def wheel_momenta(omega, wheel_speed, context) -> np.ndarray:
+    """Absolute axial wheel momenta ``h_i = I_i (a_iᵀ ω + Ω_i)`` (N·m·s) from the body rate
+    ``omega`` (rad/s) and the tachometer speeds ``wheel_speed`` (rad/s, relative to the
+    body)."""
+    axes = np.asarray(context.wheel_axes, dtype=float).reshape(-1, 3)
+    return np.asarray(context.wheel_inertia, float) * (axes @ omega + np.asarray(wheel_speed, float))
+
+
+def knowledge(measurements, estimate) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(q, ω)`` the controller acts on: the estimate's, else the gyro rate alone (no
+    attitude). Either may be None when not available."""
+    if estimate is not None:
+        return np.asarray(estimate.q, float), np.asarray(estimate.omega, float)
+    gyro = measurements.gyro
+    if gyro is not None and gyro.valid:
+        return None, np.asarray(gyro.value, float)
+    return None, None
+
+
+def zero_commands(context) -> Commands:
+    """All actuators off."""
+    return Commands(np.zeros(3), np.zeros(context.n_wheels))

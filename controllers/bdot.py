@@ -1,0 +1,153 @@
+"""Magnetic detumbling: the B-dot derivative law and the cross-product rate law.
+
+Two laws, both giving the torque ``m × b = −k ω⊥`` (the body rate's component perpendicular
+to the field, damped at the gain ``k``, N·m·s) when the field is inertially fixed:
+
+- ``law="derivative"`` (B-dot, Stickler & Alfriend [1]_): ``m = −k ḃ/|b|²`` on the measured
+  field ``b`` (T, body) with ``ḃ`` its backward difference between two magnetometer
+  samples, low-pass filtered (below). In body axes ``ḃ = b × ω + Rᵀ ḃ_inertial``, so
+  ``m × b = −(k/|b|²)(b × ω) × b = −k ω⊥``. No gyro needed. With ``normalize=False`` the
+  law is ``m = −k ḃ`` (``k`` then in A·m²·s/T, no default).
+- ``law="cross"``: ``m = k (ω × b)/|b|²`` on the estimated rate (or the gyro), the same
+  torque without differentiating (Avanzini & Giulietti [2]_ eq. 9 form).
+
+Gain: Avanzini & Giulietti's ``k = 2 n (1 + sin ξ) J_min`` [2]_ (orbit rate ``n``, orbit
+inclination to the geomagnetic equator ``ξ`` ≈ orbit inclination, smallest principal
+inertia), :func:`simulation.flight_software.bdot_gain`.
+
+Filter: ``ḃ_f ← ḃ_f + α (ḃ − ḃ_f)``, ``α = 1 − exp(−2π f_c Δt)``, a first-order low pass
+with cut-off ``f_c`` (default 0.1 Hz). At the 1 Hz magnetometer of the default scenario it
+halves white sensor noise on ``ḃ`` (variance ratio α/(2 − α) = 0.30) while the phase lag at
+the 10 °/s-per-axis tumble (|ω| = 17.3 °/s, 0.048 Hz) is 26°, so 90 % of the damping
+(cos 26°) remains; as the rate falls the lag vanishes.
+
+Actuator model: the dipole is scaled as a whole to the coil limits (direction kept). With
+magnetometer/torquer time sharing (:class:`simulation.actuators.Magnetorquers`) the sample
+is taken with the coils off and the dynamics see the mean ``(1 − off_time/P) m``, so the
+command is divided by that duty before saturation; without time sharing the known coupling
+``c m_prev`` of the previous command is removed from each sample
+(``[spacecraft.sensors.magnetometer] torquer_coupling``).
+
+References
+----------
+.. [1] A. C. Stickler, K. T. Alfriend, "Elementary magnetic attitude control system",
+   *J. Spacecraft and Rockets* 13(5), 1976, pp. 282-287.
+.. [2] G. Avanzini, F. Giulietti, "Magnetic detumbling of a rigid spacecraft", *J. Guidance,
+   Control, and Dynamics* 35(4), 2012, pp. 1326-1334.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controllers._common import knowledge, scale_dipole, torquer_duty, zero_commands
+from simulation.flight_software import Commands, bdot_gain
+
+__all__ = ["BDot", "bdot_dipole", "cross_product_dipole"]
+
+
+def bdot_dipole(b_dot, b, gain: float, normalize: bool = True) -> np.ndarray:
+    """``m = −k ḃ/|b|²`` (or ``−k ḃ``), A·m², body; ``b_dot`` T/s, ``b`` T (body)."""
+    b = np.asarray(b, dtype=float)
+    scale = gain / float(b @ b) if normalize else gain
+    return -scale * np.asarray(b_dot, dtype=float)
+
+
+def cross_product_dipole(omega, b, gain: float) -> np.ndarray:
+    """``m = k (ω × b)/|b|²``, A·m², body; ``omega`` rad/s, ``b`` T (body), ``k`` N·m·s."""
+    b = np.asarray(b, dtype=float)
+    return gain * np.cross(omega, b) / float(b @ b)
+
+
+class BDot:
+    """Detumbling controller for :class:`simulation.flight_software.ModularFlightSoftware`.
+
+    Parameters
+    ----------
+    law : {"derivative", "cross"}
+        B-dot on the filtered measured field, or the cross-product law on the rate.
+    gain : float or None
+        ``k``; None takes Avanzini & Giulietti's gain from the context (N·m·s).
+    cutoff : float or None
+        Low-pass cut-off of ``ḃ``, Hz (None: unfiltered). Derivative law only.
+    normalize : bool
+        Divide by ``|b|²`` (derivative law; ``False`` needs an explicit ``gain``).
+
+    Attributes
+    ----------
+    gain : float
+        The gain in use after ``setup``.
+    b_dot : (3,) or None
+        The filtered field rate, T/s (derivative law).
+    last_dipole : (3,)
+        The last dipole command, A·m² (after saturation).
+    """
+
+    def __init__(self, law: str = "derivative", gain: float | None = None, cutoff: float | None = 0.1,
+                 normalize: bool = True):
+        if law not in ("derivative", "cross"):
+            raise ValueError(f"BDot: law={law!r}; choose 'derivative' or 'cross'")
+        if gain is not None and not (math.isfinite(gain) and gain > 0):
+            raise ValueError(f"BDot: gain={gain!r} must be positive")
+        if cutoff is not None and not (math.isfinite(cutoff) and cutoff > 0):
+            raise ValueError(f"BDot: cutoff={cutoff!r} Hz must be positive (or None)")
+        if not normalize and gain is None:
+            raise ValueError("BDot: normalize=False needs an explicit gain (A·m²·s/T)")
+        self.law = law
+        self.gain = gain
+        self._given_gain = gain
+        self.cutoff = cutoff
+        self.normalize = bool(normalize)
+        self.q_target = None
+
+    def setup(self, context) -> None:
+        """Gain from the orbit rate, inclination and smallest principal inertia; actuator
+        duty and magnetometer coupling from the context's spacecraft."""
+        self.context = context
+        if self._given_gain is None:
+            j_min = float(np.min(np.linalg.eigvalsh(np.asarray(context.inertia, float))))
+            self.gain = bdot_gain(context.orbit_rate, context.inclination, j_min)
+        self.max_dipole = np.asarray(context.max_dipole, float)
+        self.duty = torquer_duty(context)
+        sc = getattr(context, "spacecraft", None)
+        mtq = getattr(sc, "magnetorquer", None)
+        shared = mtq is None or mtq.time_sharing
+        mag_cfg = getattr(getattr(sc, "sensors", None), "magnetometer", None)
+        self.coupling = 0.0 if shared or mag_cfg is None else float(mag_cfg.torquer_coupling)
+        self._last = None
+        self.b_dot = None
+        self.last_dipole = np.zeros(3)
+
+    def _field_rate(self, t: float, b: np.ndarray) -> np.ndarray | None:
+        last, self._last = self._last, (t, b)
+        if last is None or t <= last[0]:
+            return None
+        dt = t - last[0]
+        raw = (b - last[1]) / dt
+        if self.b_dot is None or self.cutoff is None:
+            self.b_dot = raw
+        else:
+            alpha = 1.0 - math.exp(-2.0 * math.pi * self.cutoff * dt)
+            self.b_dot = self.b_dot + alpha * (raw - self.b_dot)
+        return self.b_dot
+
+    def command(self, t, measurements, estimate) -> Commands:
+        """Dipole for ``[t, t + P)``; the previous command is held while the magnetometer has
+        no new valid sample, and the torquers stay off until the law has its inputs."""
+        mag = measurements.magnetometer
+        if mag is None or not mag.valid or mag.t != t:
+            return Commands(self.last_dipole.copy(), np.zeros(self.context.n_wheels))
+        b = np.asarray(mag.value, float) - self.coupling * self.last_dipole
+        if self.law == "derivative":
+            bd = self._field_rate(float(mag.t), b)
+            m = None if bd is None else bdot_dipole(bd, b, self.gain, self.normalize)
+        else:
+            _, omega = knowledge(measurements, estimate)
+            m = None if omega is None else cross_product_dipole(omega, b, self.gain)
+        if m is None:
+            self.last_dipole = np.zeros(3)
+            return zero_commands(self.context)
+        self.last_dipole = scale_dipole(m / self.duty, self.max_dipole)
+        return Commands(self.last_dipole.copy(), np.zeros(self.context.n_wheels))
