@@ -77,3 +77,18 @@ def knowledge(measurements, estimate) -> tuple[np.ndarray | None, np.ndarray | N
 def zero_commands(context) -> Commands:
     """All actuators off."""
     return Commands(np.zeros(3), np.zeros(context.n_wheels))
+
+
+def friction_compensation(wheel_speed, context) -> np.ndarray:
+    """Motor torque (N·m) that cancels the modelled bearing friction of each wheel,
+    ``c_v Ω + c_c sign(Ω)`` (Bialke's viscous + Coulomb model, as in
+    :class:`simulation.actuators.Wheels`), from the tachometer speeds ``Ω`` (rad/s). Zero
+    when the context carries no wheel description."""
+    sc = getattr(context, "spacecraft", None)
+    wheels = getattr(sc, "wheels", ())
+    speed = np.asarray(wheel_speed, dtype=float)
+    if len(wheels) != speed.size:
+        return np.zeros(speed.size)
+    cv = np.array([w.viscous_friction for w in wheels], dtype=float)
+    cc = np.array([w.coulomb_friction for w in wheels], dtype=float)
+    return cv * speed + cc * np.sign(speed)

@@ -20,7 +20,9 @@ to the magnetorquers (``m = b × τ_res/|b|²``, exact for the component perpend
 Actuator limits: the wheel-torque vector is scaled as a whole to the motor limits and the
 dipole as a whole to the coil limits (directions kept); with magnetometer/torquer time
 sharing the dipole command is divided by the duty ``1 − off_time/P`` so the period mean is
-the intended dipole (:func:`controllers._common.torquer_duty`).
+the intended dipole (:func:`controllers._common.torquer_duty`); the modelled wheel bearing
+friction (viscous + Coulomb, from the spacecraft description) is added to the motor
+commands.
 
 References
 ----------
@@ -37,6 +39,7 @@ import numpy as np
 
 from controllers._common import (
     attitude_error,
+    friction_compensation,
     knowledge,
     reference_rate_body,
     scale_dipole,
@@ -85,6 +88,9 @@ class PD:
         ``k_d`` of the momentum-dumping law, 1/s (0 disables dumping).
     h_nominal : (3,) or None
         Wheel momentum to hold, N·m·s, body (default zero: reaction-wheel operation).
+    compensate_friction : bool
+        Add the modelled bearing friction of each wheel to its motor command
+        (:func:`controllers._common.friction_compensation`).
 
     Attributes
     ----------
@@ -95,7 +101,7 @@ class PD:
     """
 
     def __init__(self, target: Target, natural_frequency: float = 0.1, damping: float = 0.9,
-                 dump_gain: float = 0.01, h_nominal=None):
+                 dump_gain: float = 0.01, h_nominal=None, compensate_friction: bool = True):
         if not isinstance(target, Target):
             raise TypeError(f"PD: target={target!r} is not a controllers.targets.Target")
         if not natural_frequency > 0 or not damping > 0:
@@ -108,6 +114,7 @@ class PD:
         self.damping = float(damping)
         self.dump_gain = float(dump_gain)
         self.h_nominal = np.zeros(3) if h_nominal is None else np.asarray(h_nominal, float).reshape(3)
+        self.compensate_friction = bool(compensate_friction)
         self.q_target = None
         self.last_torque = np.zeros(3)
 
@@ -178,4 +185,7 @@ class PD:
         mag = measurements.magnetometer
         b = np.asarray(mag.value, float) if mag is not None and mag.valid else None
         m, tau_w = self.allocate(tau, h_w, b)
+        if self.compensate_friction:
+            tau_w = np.clip(tau_w + friction_compensation(measurements.wheel_speed, self.context),
+                            -self.max_torque, self.max_torque)
         return Commands(m, tau_w)
