@@ -1,0 +1,127 @@
+"""Mode logic: detumble with B-dot, then point, by body-rate thresholds with hysteresis.
+
+Two modes of :class:`simulation.flight_software.ModularFlightSoftware`:
+
+- ``"detumble"``: :class:`controllers.bdot.BDot` (no estimator needed); leaves for
+  ``"point"`` once the rate (gyro, or the estimate if the mode has an estimator) has stayed
+  below ``enter_rate`` for ``hold`` seconds (:func:`simulation.flight_software.rate_below`);
+- ``"point"``: a pointing controller with an estimator; falls back to ``"detumble"`` once
+  the estimated rate has stayed above ``exit_rate`` (> ``enter_rate``: the hysteresis band
+  keeps the logic from chattering at the threshold) for ``hold`` seconds.
+
+This is the two-mode structure of the AAUSAT-II ADCS (detumbling, then pointing with
+wheels and magnetorquers), Wiśniewski [1]_ ch. 1, with the thresholds of a 1U CubeSat.
+
+References
+----------
+.. [1] R. Wiśniewski, *Satellite Attitude Control Using Only Electromagnetic Actuation*,
+   PhD thesis, Aalborg University, 1996.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from controllers.bdot import BDot
+from controllers.knowledge import DirectKnowledge
+from simulation.flight_software import Mode, ModularFlightSoftware, rate_below
+
+__all__ = ["rate_above", "DetumbleAndPoint"]
+
+
+def rate_above(threshold: float, hold: float, next_mode: str) -> Callable:
+    """A transition to ``next_mode`` once the rate (estimate, else gyro) has stayed above
+    ``threshold`` rad/s for ``hold`` seconds (the counterpart of ``rate_below``)."""
+    since = [None]
+
+    def rule(t, meas, est):
+        w = est.omega if est is not None else (meas.gyro.value if meas.gyro is not None else None)
+        if w is None or float(np.linalg.norm(w)) <= threshold:
+            since[0] = None
+            return None
+        since[0] = t if since[0] is None else since[0]
+        return next_mode if t - since[0] >= hold else None
+
+    return rule
+
+
+def _build(spec, default):
+    if spec is None:
+        return default()
+    if isinstance(spec, str):
+        mod, _, name = spec.partition(":")
+        if not name:
+            raise ValueError(f"expected 'package.module:Class', got {spec!r}")
+        return getattr(importlib.import_module(mod), name)()
+    return spec
+
+
+class DetumbleAndPoint(ModularFlightSoftware):
+    """B-dot detumbling, then pointing, with rate hysteresis.
+
+    Parameters
+    ----------
+    pointing : {"pd", "lqr", "mpc"} or controller
+        The pointing controller (built on ``target``) or a ready controller object.
+    target : {"nadir"} or Target
+        Pointing reference (strings for scenario files).
+    estimator : object, "package.module:Class" or None
+        Estimator of the pointing mode (default :class:`controllers.knowledge.DirectKnowledge`).
+    enter_rate, exit_rate : float
+        Rate thresholds, rad/s (``exit_rate > enter_rate``).
+    hold : float
+        Time the rate must stay beyond a threshold before switching, s.
+    bdot : dict
+        Options of :class:`controllers.bdot.BDot`.
+    pointing_options : dict
+        Options of the pointing controller when built from a name.
+
+    Attributes
+    ----------
+    transitions : list of (float, str)
+        ``(t, new mode)`` of every switch.
+    """
+
+    def __init__(self, pointing="pd", target="nadir", estimator=None, enter_rate: float = math.radians(0.5),
+                 exit_rate: float = math.radians(2.0), hold: float = 60.0, bdot: dict | None = None,
+                 pointing_options: dict | None = None):
+        from controllers.lqr import LQR
+        from controllers.mpc import PointingMPC
+        from controllers.pd import PD
+        from controllers.targets import Nadir, Target
+
+        if not (0 < enter_rate < exit_rate):
+            raise ValueError(f"DetumbleAndPoint: need 0 < enter_rate ({enter_rate!r}) < exit_rate "
+                             f"({exit_rate!r})")
+        if not hold >= 0:
+            raise ValueError(f"DetumbleAndPoint: hold={hold!r} s must be >= 0")
+        if isinstance(target, str):
+            if target != "nadir":
+                raise ValueError(f"DetumbleAndPoint: target={target!r}; by name only 'nadir'")
+            target = Nadir()
+        if not isinstance(target, Target):
+            raise TypeError(f"DetumbleAndPoint: target={target!r} is not a Target")
+        if isinstance(pointing, str):
+            kinds = {"pd": PD, "lqr": LQR, "mpc": PointingMPC}
+            if pointing not in kinds:
+                raise ValueError(f"DetumbleAndPoint: pointing={pointing!r}; choose from {sorted(kinds)}")
+            pointing = kinds[pointing](target, **(pointing_options or {}))
+        self.pointing = pointing
+        self.estimator = _build(estimator, DirectKnowledge)
+        self.transitions: list[tuple[float, str]] = []
+        modes = [
+            Mode("detumble", BDot(**(bdot or {})), None, rate_below(enter_rate, hold, "point")),
+            Mode("point", pointing, self.estimator, rate_above(exit_rate, hold, "detumble")),
+        ]
+        super().__init__(modes, initial="detumble")
+
+    def step(self, t, measurements):
+        before = self.mode
+        commands = super().step(t, measurements)
+        if self.mode != before:
+            self.transitions.append((float(t), self.mode))
+        return commands

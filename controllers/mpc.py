@@ -1,0 +1,492 @@
+"""Nonlinear model-predictive pointing control on the CasADi spacecraft model.
+
+Optimal control problem over ``N`` steps of ``dt`` (multiple shooting, Bock & Plitt [1]_):
+
+    min  Σ_{k<N} ℓ(x_k, u_k) + w_N ℓ_x(x_N)
+    s.t. x_{k+1} = F(x_k, u_k, env_k)          (RK4 step of symbolic.model, ``substeps``)
+         x_0 = x̂,  |m_i| ≤ d m_max,i,  |τ_w,i| ≤ τ_max,i,  |Ω_i(x_k)| ≤ Ω_max,i  (k ≥ 1)
+
+with ``ℓ = |δq_v|²/σ_q² + |δω|²/σ_ω² + ρ_h |h̃ − h̃_nom|² + ρ_m |m̃|² + ρ_τ |τ̃|²``.
+``δq = q_ref,k* ⊗ q_k``; ``|δq_v|² = 1 − (q_refᵀ q)²`` is invariant to the sign of either
+quaternion (no unwinding); ``δω = ω − Rᵀ(δq) ω_ref``; tildes are inputs and wheel
+momenta scaled by their limits; ``d`` is the torquer duty (time sharing, see
+:mod:`controllers._common`). The wheel-momentum term lets the magnetorquers dump momentum.
+The predicted environment ``env_k`` (magnetic field, position for gravity gradient, …) is an
+input: the caller's ``(N, N_ENV)`` array, or :class:`controllers.horizon.OnboardEnvironment`
+along the predicted orbit. Every residual is a least-squares term, so the Gauss-Newton
+Hessian ``2 JᵀJ`` is used by the SQP settings (positive semi-definite and block-diagonal,
+as structured QP solvers need; Diehl et al. [2]_).
+
+Solvers (``solver=``):
+
+- ``"ipopt"``: the reference, IPOPT with the exact Hessian, solved to convergence.
+- ``"sqp"``: CasADi ``sqpmethod`` with the Gauss-Newton Hessian and a structured QP solver
+  (``qp_solver``: ``"hpipm"`` (default, Riccati interior point for OCP structure),
+  ``"osqp"``, ``"qrqp"``), warm-started from the previous solution shifted by one step.
+- ``"rti"``: the real-time iteration of Diehl et al. [2]_: the same, one SQP iteration per
+  control step.
+
+Every solve appends a :class:`SolveRecord` to ``stats`` (wall time, iterations, status);
+a failed solve (solver status, non-finite or out-of-bounds result) never reaches the
+actuators: the controller applies the previous plan shifted by the elapsed steps, or, once
+that is used up (or before any plan exists), the fallback PD law. ``fallback_count``
+counts those steps.
+
+References
+----------
+.. [1] H. G. Bock, K. J. Plitt, "A multiple shooting algorithm for direct solution of optimal
+   control problems", *Proc. 9th IFAC World Congress*, 1984, pp. 242-247.
+.. [2] M. Diehl, H. G. Bock, J. P. Schlöder, "A real-time iteration scheme for nonlinear
+   optimization in optimal feedback control", *SIAM J. Control Optim.* 43(5), 2005,
+   pp. 1714-1736.
+.. [3] G. Frison, M. Diehl, "HPIPM: a high-performance quadratic programming framework for
+   model predictive control", *IFAC-PapersOnLine* 53(2), 2020, pp. 6563-6569.
+.. [4] A. Wächter, L. T. Biegler, "On the implementation of an interior-point filter
+   line-search algorithm for large-scale nonlinear programming", *Math. Programming*
+   106(1), 2006, pp. 25-57 (IPOPT).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from controllers._common import friction_compensation, knowledge, torquer_duty, wheel_momenta
+from controllers.horizon import OnboardEnvironment
+from controllers.targets import Target
+from simulation.flight_software import Commands
+from symbolic.environment_vector import N_ENV
+from symbolic.model import SpacecraftModel
+from symbolic.quaternion import qconj, qmul, rotate_inv
+
+__all__ = ["PointingMPC", "MPCWeights", "SolveRecord"]
+
+SOLVERS = ("ipopt", "sqp", "rti")
+QP_SOLVERS = ("hpipm", "osqp", "qrqp")
+
+
+@dataclass(frozen=True)
+class MPCWeights:
+    """Cost scales. ``sigma_angle`` (rad) and ``sigma_rate`` (rad/s) are the attitude and
+    rate errors that cost as much as 1; ``rho_*`` weigh the scaled dipole, wheel torque and
+    wheel momentum (each scaled by its limit); ``terminal`` multiplies the final state
+    terms."""
+
+    sigma_angle: float = math.radians(0.5)
+    sigma_rate: float = math.radians(0.1)
+    rho_dipole: float = 1e-2
+    rho_torque: float = 1e-3
+    rho_momentum: float = 1e-1
+    terminal: float = 10.0
+
+    def __post_init__(self):
+        for k in ("sigma_angle", "sigma_rate"):
+            if not getattr(self, k) > 0:
+                raise ValueError(f"MPCWeights.{k}={getattr(self, k)!r} must be positive")
+        for k in ("rho_dipole", "rho_torque", "rho_momentum", "terminal"):
+            if not getattr(self, k) >= 0:
+                raise ValueError(f"MPCWeights.{k}={getattr(self, k)!r} must be >= 0")
+
+
+@dataclass
+class SolveRecord:
+    """One MPC solve: ``t`` (s), wall ``time`` (s), ``iterations``, solver ``status`` text,
+    ``success`` (the result was used), ``fallback`` ("" | "shifted" | "pd" | "off")."""
+
+    t: float
+    time: float
+    iterations: int
+    status: str
+    success: bool
+    fallback: str = ""
+
+
+class PointingMPC:
+    """Nonlinear MPC for attitude pointing with wheels and magnetorquers.
+
+    Parameters
+    ----------
+    target : Target
+        Reference attitude/rate along the horizon (:mod:`controllers.targets`).
+    horizon : int
+        ``N``, steps.
+    dt : float
+        Step, s (also the assumed flight-software period in ``command``).
+    substeps : int
+        RK4 sub-steps per ``dt`` in the prediction model.
+    solver : {"rti", "sqp", "ipopt"}
+    qp_solver : {"hpipm", "osqp", "qrqp"}
+        QP solver of the SQP settings.
+    weights : MPCWeights
+    disturbances : tuple of str
+        Disturbance torques of the prediction model (:data:`symbolic.model.DISTURBANCES`).
+    max_iter : int or None
+        SQP/IPOPT iteration limit (default: 1 for "rti", 20 for "sqp", 200 for "ipopt").
+    env_horizon : callable or None
+        ``env_horizon(t, measurements, offsets) -> (N, N_ENV)``; None uses
+        :class:`controllers.horizon.OnboardEnvironment` (on-board IGRF of degree 8).
+    fallback : controller or None
+        Law used when no valid plan is left (default: :class:`controllers.pd.PD` on the same
+        target).
+    model : SpacecraftModel or None
+        Prediction model; None builds it in ``setup`` from ``context.spacecraft``.
+    solver_options : dict or None
+        Extra options merged into the ``casadi.nlpsol`` options.
+
+    Attributes
+    ----------
+    stats : list of SolveRecord
+    fallback_count : int
+        Control steps whose command did not come from a successful solve.
+    q_target : (4,) or None
+    plan_u, plan_x : ndarray or None
+        Last accepted input (N, nu) and state (N+1, nx) trajectories (SI).
+    """
+
+    def __init__(self, target: Target, horizon: int = 20, dt: float = 1.0, substeps: int = 1,
+                 solver: str = "rti", qp_solver: str = "hpipm", weights: MPCWeights | None = None,
+                 disturbances=("gravity_gradient",), max_iter: int | None = None, env_horizon=None,
+                 fallback=None, model: SpacecraftModel | None = None, solver_options: dict | None = None):
+        if not isinstance(target, Target):
+            raise TypeError(f"PointingMPC: target={target!r} is not a controllers.targets.Target")
+        if int(horizon) != horizon or horizon < 2:
+            raise ValueError(f"PointingMPC: horizon={horizon!r} must be an integer >= 2")
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"PointingMPC: dt={dt!r} s must be positive")
+        if solver not in SOLVERS:
+            raise ValueError(f"PointingMPC: solver={solver!r}; choose from {SOLVERS}")
+        if qp_solver not in QP_SOLVERS:
+            raise ValueError(f"PointingMPC: qp_solver={qp_solver!r}; choose from {QP_SOLVERS}")
+        self.target = target
+        self.N = int(horizon)
+        self.dt = float(dt)
+        self.substeps = int(substeps)
+        self.solver = solver
+        self.qp_solver = qp_solver
+        self.weights = weights or MPCWeights()
+        self.disturbances = tuple(disturbances)
+        default_iter = {"rti": 1, "sqp": 20, "ipopt": 200}[solver]
+        self.max_iter = default_iter if max_iter is None else int(max_iter)
+        self.env_horizon = env_horizon
+        self.fallback = fallback
+        self.model = model
+        self.solver_options = dict(solver_options or {})
+        self.stats: list[SolveRecord] = []
+        self.fallback_count = 0
+        self.q_target = None
+        self.plan_u = None
+        self.plan_x = None
+        self._built = False
+        self.duty = 1.0
+        self.context = None
+
+    # --- set-up ------------------------------------------------------------------------
+    def setup(self, context) -> None:
+        """Build the prediction model (from ``context.spacecraft``), the NLP and its solver,
+        the on-board environment predictor and the PD fallback."""
+        from controllers.pd import PD
+
+        self.context = context
+        self.target.setup(context)
+        if self.model is None:
+            self.model = SpacecraftModel(context.spacecraft.to_spacecraft(), disturbances=self.disturbances)
+        self.duty = torquer_duty(context)
+        if self.env_horizon is None:
+            self._onboard = OnboardEnvironment()
+            self._onboard.setup(context)
+        if self.fallback is None:
+            self.fallback = PD(self.target)
+        self.fallback.setup(context)
+        self.build()
+
+    def build(self) -> None:
+        """Build the NLP and its solver for ``self.model`` (called by ``setup``; call it
+        directly when using :meth:`solve` without a flight-software context)."""
+        if self.model is None:
+            raise ValueError("PointingMPC.build: no model (pass model= or call setup(context))")
+        m = self.model
+        sc = m.spacecraft
+        N, nx, nu, nw = self.N, m.nx, m.nu, m.n_wheels
+        if np.any(sc.max_dipole <= 0) and nw < 3:
+            raise ValueError("PointingMPC: needs three-axis actuation (coils on every axis or three wheels)")
+        w = self.weights
+        h_max = sc.wheel_inertias * np.array([wh.max_speed for wh in sc.wheels]) if nw else np.zeros(0)
+        self._sx = np.concatenate([np.ones(4), np.full(3, math.radians(1.0)), h_max])
+        m_max = np.where(sc.max_dipole > 0, self.duty * sc.max_dipole, 1.0)
+        tau_max = np.array([wh.max_torque for wh in sc.wheels]) if nw else np.zeros(0)
+        self._su = np.concatenate([m_max, tau_max])
+        self._u_bound = np.concatenate([np.where(sc.max_dipole > 0, 1.0, 0.0), np.full(nw, 0.98)])
+        self._speed_max = np.array([wh.max_speed for wh in sc.wheels]) if nw else np.zeros(0)
+
+        F = m.discrete(self.dt, "rk4", self.substeps)
+        sx, su = ca.DM(self._sx), ca.DM(self._su)
+        X = [ca.SX.sym(f"x{k}", nx) for k in range(N + 1)]
+        U = [ca.SX.sym(f"u{k}", nu) for k in range(N)]
+        P_x0 = ca.SX.sym("x_init", nx)
+        P_env = ca.SX.sym("env", N_ENV, N)
+        P_q = ca.SX.sym("q_ref", 4, N + 1)
+        P_w = ca.SX.sym("w_ref", 3, N + 1)
+        P_h = ca.SX.sym("h_nom", nw)
+        sig_q = math.sin(w.sigma_angle / 2.0)
+        iw = ca.DM(sc.wheel_inertias) if nw else None
+        axes = ca.DM(sc.wheel_axes) if nw else None
+
+        def state_residual(xs, k, scale):
+            x = xs * sx
+            q, om = x[0:4], x[4:7]
+            dq = qmul(qconj(P_q[:, k]), q)
+            wr = rotate_inv(dq, P_w[:, k])
+            res = [dq[1:4] / sig_q, (om - wr) / w.sigma_rate]
+            if nw:
+                res.append(math.sqrt(w.rho_momentum) * (xs[7:] - P_h / ca.DM(h_max)))
+            return math.sqrt(scale) * ca.vertcat(*res)
+
+        res, gaps = [], []
+        for k in range(N):
+            if k > 0:
+                res.append(state_residual(X[k], k, 1.0))
+            rho_u = np.concatenate([np.full(3, w.rho_dipole), np.full(nw, w.rho_torque)])
+            res.append(ca.DM(np.sqrt(rho_u)) * U[k])
+            gaps.append(F(X[k] * sx, U[k] * su, P_env[:, k]) / sx - X[k + 1])
+        res.append(state_residual(X[N], N, w.terminal))
+        g_parts = []
+        for k in range(N):
+            g_parts.append(gaps[k])
+            if k > 0 and nw:
+                g_parts.append(self._speed_expr(X[k], sx, iw, axes))
+        if nw:
+            g_parts.append(self._speed_expr(X[N], sx, iw, axes))
+        r = ca.vertcat(*res)
+        wvars = []
+        for k in range(N):
+            wvars += [X[k], U[k]]
+        wvars.append(X[N])
+        wv = ca.vertcat(*wvars)
+        p = ca.vertcat(P_x0, ca.vec(P_env), ca.vec(P_q), ca.vec(P_w), P_h)
+        g = ca.vertcat(*g_parts)
+        f = ca.sumsqr(r)
+        self._nw_, self._nv = nw, wv.numel()
+        self._idx_x = [k * (nx + nu) + np.arange(nx) for k in range(N + 1)]
+        self._idx_u = [k * (nx + nu) + nx + np.arange(nu) for k in range(N)]
+        self._np = p.numel()
+        nlp = {"x": wv, "p": p, "f": f, "g": g}
+        self._cost = ca.Function("cost", [wv, p], [f])
+        self._nlp_solver = self._make_solver(nlp, r, wv, p)
+        # g = [gap_0, gap_1, Ω_1, …, gap_{N-1}, Ω_{N-1}, Ω_N] (stage order, as hpipm wants)
+        gap_rows = [np.zeros(nx)] + [np.concatenate([np.zeros(nx), np.ones(nw)])] * (N - 1) + [np.ones(nw)]
+        is_speed = np.concatenate(gap_rows) > 0
+        self._lbg = np.where(is_speed, -1.0, 0.0)
+        self._ubg = np.where(is_speed, 1.0, 0.0)
+        lbx = np.full(self._nv, -np.inf)
+        ubx = np.full(self._nv, np.inf)
+        for k in range(N):
+            lbx[self._idx_u[k]] = -self._u_bound
+            ubx[self._idx_u[k]] = self._u_bound
+        self._lbx, self._ubx = lbx, ubx
+        self._guess = None
+        self._built = True
+
+    def _speed_expr(self, xs, sx, iw, axes):
+        x = xs * sx
+        return (x[7:] / iw - ca.mtimes(axes.T, x[4:7])) / ca.DM(self._speed_max)
+
+    def _make_solver(self, nlp, r, wv, p):
+        N, nx, nu, nw = self.N, self.model.nx, self.model.nu, self.model.n_wheels
+        if self.solver == "ipopt":
+            opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": self.max_iter,
+                    "ipopt.tol": 1e-8, "ipopt.sb": "yes"}
+            opts.update(self.solver_options)
+            return ca.nlpsol("mpc", "ipopt", nlp, opts)
+        # Gauss-Newton Hessian of the Lagrangian: sigma_f * 2 JᵀJ (constraints' curvature dropped)
+        J = ca.jacobian(r, wv)
+        lam_f = ca.SX.sym("lam_f")
+        lam_g = ca.SX.sym("lam_g", nlp["g"].numel())
+        H = lam_f * 2.0 * ca.mtimes(J.T, J)
+        hess = ca.Function("nlp_hess_l", [wv, p, lam_f, lam_g], [H],
+                           ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
+        qp_opts = {"error_on_fail": False}
+        if self.qp_solver == "hpipm":
+            qp_opts.update({"N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0],
+                            "ng": [0] + [nw] * N, "hpipm": {"mode": "speed", "iter_max": 50}})
+        elif self.qp_solver == "osqp":
+            qp_opts.update({"osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7,
+                                     "max_iter": 4000, "polish": True}, "warm_start_primal": True})
+        else:
+            qp_opts.update({"print_iter": False, "print_header": False})
+        opts = {"qpsol": self.qp_solver, "qpsol_options": qp_opts, "hess_lag": hess,
+                "max_iter": self.max_iter, "print_header": False, "print_iteration": False,
+                "print_status": False, "print_time": False, "tol_pr": 1e-8, "tol_du": 1e-6,
+                "error_on_fail": False, "max_iter_ls": 0 if self.solver == "rti" else 3}
+        opts.update(self.solver_options)
+        return ca.nlpsol("mpc", "sqpmethod", nlp, opts)
+
+    # --- solving -----------------------------------------------------------------------
+    def solve(self, x0, env, q_ref, omega_ref, h_nominal=None, t: float = 0.0):
+        """Solve the OCP once and record it.
+
+        Parameters
+        ----------
+        x0 : (nx,)
+            Current state ``[q, ω (rad/s), h_w (N·m·s)]``.
+        env : (N, N_ENV)
+            Environment samples of the N steps.
+        q_ref : (N+1, 4), omega_ref : (N+1, 3)
+            Reference attitude and rate (reference axes) at the N+1 nodes.
+        h_nominal : (n_w,) or None
+            Wheel momenta to tend to, N·m·s (default 0).
+        t : float
+            Time stamp for the record, s.
+
+        Returns
+        -------
+        u : (N, nu) or None
+            Input trajectory ``[m_eff (A·m², period mean), τ_w (N·m)]``; None when the solve
+            failed (see ``stats[-1]``).
+        """
+        if not self._built:
+            self.build()
+        m, N = self.model, self.N
+        x0 = np.asarray(x0, float).reshape(-1)
+        env = np.asarray(env, float)
+        q_ref = np.asarray(q_ref, float)
+        omega_ref = np.asarray(omega_ref, float)
+        for name, a, shape in (("x0", x0, (m.nx,)), ("env", env, (N, N_ENV)),
+                               ("q_ref", q_ref, (N + 1, 4)), ("omega_ref", omega_ref, (N + 1, 3))):
+            if a.shape != shape:
+                raise ValueError(f"PointingMPC.solve: {name} expected shape {shape}, got {a.shape}")
+        h_nom = np.zeros(m.n_wheels) if h_nominal is None else np.asarray(h_nominal, float)
+        # keep the reference on the hemisphere of the state (cost is sign-invariant anyway)
+        p = np.concatenate([x0, env.ravel(), q_ref.ravel(), omega_ref.ravel(), h_nom])
+        xs0 = x0 / self._sx
+        lbx, ubx = self._lbx.copy(), self._ubx.copy()
+        lbx[self._idx_x[0]] = xs0
+        ubx[self._idx_x[0]] = xs0
+        guess = self._initial_guess(xs0)
+        t0 = time.perf_counter()
+        try:
+            sol = self._nlp_solver(x0=guess, p=p, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg)
+            st = self._nlp_solver.stats()
+            wsol = np.asarray(sol["x"], float).reshape(-1)
+            status, iters = str(st.get("return_status", "")), int(st.get("iter_count", 0))
+            ok = self._accept(st, wsol)
+        except RuntimeError as exc:  # CasADi raises on NaN/Inf in its evaluations
+            wsol, status, iters, ok = None, f"error: {exc}".splitlines()[0][:120], 0, False
+        elapsed = time.perf_counter() - t0
+        self.stats.append(SolveRecord(float(t), elapsed, iters, status, ok))
+        if not ok:
+            return None
+        self._guess = wsol
+        X = np.stack([wsol[i] for i in self._idx_x]) * self._sx
+        # interior-point QP solvers may end a hair outside the box (accepted above up to 0.1 %)
+        U = np.clip(np.stack([wsol[i] for i in self._idx_u]), -self._u_bound, self._u_bound) * self._su
+        self.plan_x, self.plan_u = X, U
+        return U
+
+    def _initial_guess(self, xs0):
+        if self._guess is None:
+            g = np.zeros(self._nv)
+            for i in self._idx_x:
+                g[i] = xs0
+            return g
+        g = self._guess
+        shifted = np.empty_like(g)
+        N = self.N
+        for k in range(N):
+            shifted[self._idx_x[k]] = g[self._idx_x[k + 1]]
+            shifted[self._idx_u[k]] = g[self._idx_u[min(k + 1, N - 1)]]
+        shifted[self._idx_x[N]] = g[self._idx_x[N]]
+        shifted[self._idx_x[0]] = xs0
+        return shifted
+
+    def _accept(self, st, wsol) -> bool:
+        if not np.all(np.isfinite(wsol)):
+            return False
+        u = np.stack([wsol[i] for i in self._idx_u])
+        if np.any(np.abs(u) > self._u_bound * (1.0 + 1e-3) + 1e-9):
+            return False
+        if self.solver == "ipopt":
+            return bool(st.get("success", False))
+        status = str(st.get("return_status", ""))
+        if st.get("success", False):
+            return True
+        # An iteration limit is the normal end of a real-time iteration; any other status
+        # (QP failure, line-search failure, infeasibility) is a failed solve.
+        return status.lower() == "maximum_iterations_exceeded"
+
+    # --- flight software ---------------------------------------------------------------
+    def command(self, t, measurements, estimate) -> Commands:
+        """Commands for ``[t, t + dt)``: the first input of the solved plan; on failure the
+        previous plan shifted, else the fallback law (counted in ``fallback_count``)."""
+        ctx = self.context
+        q, omega = knowledge(measurements, estimate)
+        if q is None or omega is None:
+            self.fallback_count += 1
+            self.stats.append(SolveRecord(float(t), 0.0, 0, "no estimate", False, "off"))
+            return Commands(np.zeros(3), np.zeros(ctx.n_wheels))
+        offsets = self.dt * np.arange(self.N + 1)
+        if self.env_horizon is not None:
+            env = np.asarray(self.env_horizon(t, measurements, offsets[:-1]), float)
+            ref = measurements.reference
+            r, v = ref.r_gcrf, ref.v_gcrf
+            r_nodes, v_nodes = None, None
+        else:
+            env_all, r_nodes, v_nodes = self._onboard.predict(t, measurements.reference, offsets)
+            env = env_all[:-1]
+        if r_nodes is None:
+            from environment.orbit import KeplerPropagator
+
+            r_nodes, v_nodes = KeplerPropagator(r, v, ctx.epoch.shifted(t)).propagate(offsets)
+        q_ref, w_ref = self.target.reference(t + offsets, r_nodes, v_nodes, measurements.reference.sun_gcrf)
+        self.q_target = q_ref[0]
+        h_w = wheel_momenta(omega, measurements.wheel_speed, ctx)
+        x0 = np.concatenate([q, omega, h_w])
+        U = self.solve(x0, env, q_ref, w_ref, t=t)
+        if U is not None:
+            self._plan_t = t
+            u0 = U[0]
+        else:
+            u0 = self._fallback_input(t, measurements, estimate)
+        nw = ctx.n_wheels
+        dipole = u0[:3] / self.duty
+        tau = u0[3:3 + nw] + friction_compensation(measurements.wheel_speed, ctx)
+        lim = np.array([w.max_torque for w in ctx.spacecraft.wheels]) if nw else np.zeros(0)
+        return Commands(np.clip(dipole, -ctx.max_dipole, ctx.max_dipole), np.clip(tau, -lim, lim))
+
+    def _fallback_input(self, t, measurements, estimate) -> np.ndarray:
+        self.fallback_count += 1
+        rec = self.stats[-1]
+        if self.plan_u is not None:
+            age = int(round((t - self._plan_t) / self.dt))
+            if 0 < age < self.N:
+                rec.fallback = "shifted"
+                return self.plan_u[age]
+        rec.fallback = "pd"
+        cmd = self.fallback.command(t, measurements, estimate)
+        nw = self.context.n_wheels
+        # the PD command already includes the friction compensation added again in command()
+        tau = cmd.wheel_torque - friction_compensation(measurements.wheel_speed, self.context)
+        return np.concatenate([cmd.dipole * self.duty, tau[:nw]])
+
+    # --- summaries ---------------------------------------------------------------------
+    def solve_times(self) -> np.ndarray:
+        """Wall times (s) of the recorded solves."""
+        return np.array([s.time for s in self.stats if s.fallback != "off"])
+
+    def summary(self) -> dict:
+        """``{"solver", "solves", "failures", "fallback_count", "solve_time_median_s",
+        "solve_time_p99_s", "solve_time_max_s", "iterations_mean"}`` for summary.json."""
+        tm = self.solve_times()
+        its = np.array([s.iterations for s in self.stats], float)
+
+        def q(f):
+            return float(f(tm)) if tm.size else None
+
+        return {"solver": self.solver if self.solver == "ipopt" else f"{self.solver}/{self.qp_solver}",
+                "solves": len(self.stats), "failures": sum(not s.success for s in self.stats),
+                "fallback_count": self.fallback_count, "solve_time_median_s": q(np.median),
+                "solve_time_p99_s": q(lambda a: np.percentile(a, 99)), "solve_time_max_s": q(np.max),
+                "iterations_mean": float(its.mean()) if its.size else None}
