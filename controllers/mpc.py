@@ -136,6 +136,10 @@ class PointingMPC:
         Prediction model; None builds it in ``setup`` from ``context.spacecraft``.
     solver_options : dict or None
         Extra options merged into the ``casadi.nlpsol`` options.
+    jit : bool
+        Compile the NLP's functions to C with the system compiler (CasADi JIT, ``-O1``):
+        about 5× faster derivative evaluations, at a build time of about a minute for
+        N = 20 (no cache; for long runs and benchmarks, not for quick tests).
 
     Attributes
     ----------
@@ -150,7 +154,8 @@ class PointingMPC:
     def __init__(self, target: Target, horizon: int = 20, dt: float = 1.0, substeps: int = 1,
                  solver: str = "rti", qp_solver: str = "hpipm", weights: MPCWeights | None = None,
                  disturbances=("gravity_gradient",), max_iter: int | None = None, env_horizon=None,
-                 fallback=None, model: SpacecraftModel | None = None, solver_options: dict | None = None):
+                 fallback=None, model: SpacecraftModel | None = None, solver_options: dict | None = None,
+                 jit: bool = False):
         if not isinstance(target, Target):
             raise TypeError(f"PointingMPC: target={target!r} is not a controllers.targets.Target")
         if int(horizon) != horizon or horizon < 2:
@@ -175,6 +180,7 @@ class PointingMPC:
         self.fallback = fallback
         self.model = model
         self.solver_options = dict(solver_options or {})
+        self.jit = bool(jit)
         self.stats: list[SolveRecord] = []
         self.fallback_count = 0
         self.q_target = None
@@ -296,8 +302,10 @@ class PointingMPC:
 
     def _make_solver(self, nlp, r, wv, p):
         N, nx, nu, nw = self.N, self.model.nx, self.model.nu, self.model.n_wheels
+        jit = ({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
+               if self.jit else {})
         if self.solver == "ipopt":
-            opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": self.max_iter,
+            opts = {**jit, "ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": self.max_iter,
                     "ipopt.tol": 1e-8, "ipopt.sb": "yes"}
             opts.update(self.solver_options)
             return ca.nlpsol("mpc", "ipopt", nlp, opts)
@@ -317,7 +325,7 @@ class PointingMPC:
                                      "max_iter": 4000, "polish": True}, "warm_start_primal": True})
         else:
             qp_opts.update({"print_iter": False, "print_header": False})
-        opts = {"qpsol": self.qp_solver, "qpsol_options": qp_opts, "hess_lag": hess,
+        opts = {**jit, "qpsol": self.qp_solver, "qpsol_options": qp_opts, "hess_lag": hess,
                 "max_iter": self.max_iter, "print_header": False, "print_iteration": False,
                 "print_status": False, "print_time": False, "tol_pr": 1e-8, "tol_du": 1e-6,
                 "error_on_fail": False, "max_iter_ls": 0 if self.solver == "rti" else 3}

@@ -1,0 +1,149 @@
+"""B-dot detumbling: the laws against their analytic torque, the filter against its closed
+form, the actuator handling, and closed-loop detumbling in the default scenario.
+
+- ``m × b = −k ω⊥`` for ``ḃ = b × ω`` (inertially fixed field), both laws, to 1e-12 relative;
+- the low-pass step response equals ``1 − (1 − α)ⁿ`` to 1e-12;
+- dipole saturation keeps the direction (1e-12) and every axis within its limit;
+- time sharing divides by the duty 1 − 0.05/1; without it the coil coupling is removed;
+- closed loop, default AAUSAT-II-like scenario (slow): from 10 °/s about each axis (and
+  about all three at once, the scenario's own case) below 0.5 °/s within 3 orbits.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from controllers import BDot, bdot_dipole, cross_product_dipole
+from controllers._common import scale_dipole
+from simulation.flight_software import FSWContext, Measurements, Mode, ModularFlightSoftware, bdot_gain
+from simulation.scenario import Scenario
+from simulation.sensors import MagnetometerConfig, Reading
+from simulation.simulator import run
+
+
+def _context(time_sharing=True, coupling=0.0):
+    s = Scenario.default()
+    mtq = dataclasses.replace(s.spacecraft.magnetorquer, time_sharing=time_sharing, pwm_levels=0)
+    sensors = dataclasses.replace(s.spacecraft.sensors,
+                                  magnetometer=MagnetometerConfig(rate=1.0, torquer_coupling=coupling))
+    sc = dataclasses.replace(s.spacecraft, magnetorquer=mtq, sensors=sensors)
+    return FSWContext(epoch=s.epoch, period=1.0, inertia=np.asarray(sc.inertia), wheel_axes=np.zeros((0, 3)),
+                      wheel_inertia=np.zeros(0), max_dipole=sc.max_dipole, orbit_rate=s.orbit.mean_motion(),
+                      inclination=s.orbit.inclination(), rng=np.random.default_rng(0), spacecraft=sc)
+
+
+def _meas(t, b, omega=None):
+    gyro = Reading(t, np.asarray(omega, float), True) if omega is not None else None
+    return Measurements(t=t, magnetometer=Reading(t, np.asarray(b, float), True), gyro=gyro)
+
+
+def test_laws_give_minus_k_omega_perp():
+    rng = np.random.default_rng(3)
+    k = 6e-6
+    for _ in range(20):
+        b = rng.normal(size=3) * 3e-5
+        w = rng.normal(size=3) * 0.1
+        w_perp = w - b * (w @ b) / (b @ b)
+        for m in (bdot_dipole(np.cross(b, w), b, k), cross_product_dipole(w, b, k)):
+            np.testing.assert_allclose(np.cross(m, b), -k * w_perp, rtol=1e-12, atol=1e-25)
+
+
+def test_gain_is_avanzini_giulietti():
+    ctx = _context()
+    c = BDot()
+    c.setup(ctx)
+    j_min = float(np.min(np.linalg.eigvalsh(ctx.inertia)))
+    assert c.gain == pytest.approx(2 * ctx.orbit_rate * (1 + math.sin(ctx.inclination)) * j_min, rel=1e-12)
+    assert c.gain == bdot_gain(ctx.orbit_rate, ctx.inclination, j_min)
+
+
+def test_lowpass_step_response_closed_form():
+    """The field is constant, then ramps at a constant rate c from t = 1 s: the first difference
+    is 0 (it initialises the filter), and n samples into the ramp the filtered ḃ is
+    c (1 − (1 − α)ⁿ), α = 1 − exp(−2π f_c Δt)."""
+    ctx = _context()
+    c = BDot(cutoff=0.1)
+    c.setup(ctx)
+    b0, rate = np.array([2e-5, 1e-5, -3e-5]), np.array([1e-7, -2e-7, 5e-8])
+    alpha = 1 - math.exp(-2 * math.pi * 0.1 * 1.0)
+    c.command(0.0, _meas(0.0, b0), None)
+    c.command(1.0, _meas(1.0, b0), None)  # first difference: 0
+    for n in range(1, 15):
+        c.command(1.0 + n, _meas(1.0 + n, b0 + rate * n), None)
+        np.testing.assert_allclose(c.b_dot, rate * (1 - (1 - alpha) ** n), rtol=1e-12, atol=1e-25)
+
+
+def test_saturation_keeps_direction():
+    lim = np.array([0.1, 0.05, 0.2])
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        m = rng.normal(size=3)
+        s = scale_dipole(m, lim)
+        assert np.all(np.abs(s) <= lim * (1 + 1e-12))
+        np.testing.assert_allclose(np.cross(s, m), 0.0, atol=1e-12)
+        assert s @ m > 0
+    small = np.array([0.01, 0.01, 0.01])
+    np.testing.assert_array_equal(scale_dipole(small, lim), small)
+
+
+def test_time_sharing_duty_and_coupling_removal():
+    b0, w = np.array([2e-5, 1e-5, -3e-5]), np.array([0.01, -0.02, 0.005])
+    shared = BDot(law="cross")
+    shared.setup(_context(time_sharing=True))
+    cmd = shared.command(0.0, _meas(0.0, b0, w), None)
+    np.testing.assert_allclose(cmd.dipole, cross_product_dipole(w, b0, shared.gain) / 0.95, rtol=1e-12)
+    # without time sharing the sample contains c * (previous dipole); the law removes it
+    c = 2e-3  # T per A·m² (2000 nT per A·m²)
+    plain = BDot(law="cross")
+    plain.setup(_context(time_sharing=False, coupling=c))
+    m1 = plain.command(0.0, _meas(0.0, b0, w), None).dipole
+    m2 = plain.command(1.0, _meas(1.0, b0 + c * m1, w), None).dipole
+    np.testing.assert_allclose(m2, cross_product_dipole(w, b0, plain.gain), rtol=1e-12)
+
+
+def test_bad_options():
+    with pytest.raises(ValueError, match="law"):
+        BDot(law="magic")
+    with pytest.raises(ValueError, match="gain"):
+        BDot(gain=-1.0)
+    with pytest.raises(ValueError, match="normalize"):
+        BDot(normalize=False)
+
+
+def _detumble(omega_deg, law="derivative", orbits=3.0):
+    s = Scenario.default()
+    s = s.replace(duration=orbits * 2 * math.pi / s.orbit.mean_motion(), omega0=np.radians(omega_deg),
+                  environment=dataclasses.replace(s.environment, albedo=False))
+    fsw = ModularFlightSoftware([Mode("detumble", BDot(law=law))])
+    return run(s, progress=False, flight_software=fsw)
+
+
+def test_short_closed_loop_reduces_rate():
+    """10 min of the default scenario: both laws remove more than half the 17.3 °/s."""
+    for law in ("derivative", "cross"):
+        s = Scenario.default()
+        s = s.replace(duration=600.0, environment=dataclasses.replace(s.environment, albedo=False))
+        res = run(s, progress=False, flight_software=ModularFlightSoftware([Mode("d", BDot(law=law))]))
+        assert np.degrees(np.linalg.norm(res.omega[-1])) < 0.5 * math.sqrt(300.0)
+        assert np.all(np.abs(res.dipole) <= 0.1 + 1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("omega_deg", [(10.0, 0.0, 0.0), (0.0, 10.0, 0.0), (0.0, 0.0, 10.0),
+                                       (10.0, 10.0, 10.0)])
+def test_detumbles_within_three_orbits(omega_deg):
+    """Default scenario (noisy magnetometer and gyro, PWM, time sharing, all disturbances):
+    the rate stays below 0.5 °/s from some time within 3 orbits to the end (measured:
+    about 2600 s for 10 °/s about all three axes, one orbit = 5790 s)."""
+    res = _detumble(omega_deg)
+    det = res.summary["detumble_time_s"]
+    assert det is not None and det < 3 * 5790.0
+    assert np.all(np.abs(res.dipole) <= 0.1 + 1e-12)
+
+
+@pytest.mark.slow
+def test_cross_product_law_detumbles():
+    res = _detumble((10.0, 10.0, 10.0), law="cross")
+    assert res.summary["detumble_time_s"] is not None
