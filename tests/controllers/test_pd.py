@@ -1,0 +1,109 @@
+"""PD pointing: gains against the model's linearisation, torque allocation, closed loop.
+
+- the PD law (finite-differenced through the controller object) closed around
+  ``SpacecraftModel.linearize`` at rest has the poles ``−ζω_n ± iω_n√(1−ζ²)`` of the design
+  (1e-6 relative);
+- allocation: wheels + magnetorquers deliver the requested body torque exactly with three
+  wheels (1e-12 relative), and the perpendicular part with none;
+- nadir pointing, 3-wheel variant of the default scenario, perfect knowledge, 300 s:
+  ≤ 0.5° RMS after 100 s (measured 0.15°), actuator limits respected;
+- momentum dumping drains wheel momentum from 2000 rpm per wheel (more than half in 20 min,
+  measured −70 %) while pointing within 1° RMS.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+from cases import nadir_case, pointing_error_deg, rms
+
+from controllers import PD, Nadir, pd_gains
+from controllers.knowledge import DirectKnowledge
+from simulation.flight_software import FSWContext, Mode, ModularFlightSoftware
+from simulation.simulator import run
+from symbolic.model import SpacecraftModel
+from symbolic.quaternion import qexp
+
+
+def context_of(s):
+    sc = s.spacecraft.to_spacecraft()
+    return FSWContext(epoch=s.epoch, period=1.0, inertia=np.asarray(sc.inertia), wheel_axes=sc.wheel_axes.T,
+                      wheel_inertia=sc.wheel_inertias, max_dipole=s.spacecraft.max_dipole,
+                      orbit_rate=s.orbit.mean_motion(), inclination=s.orbit.inclination(),
+                      rng=np.random.default_rng(0), spacecraft=s.spacecraft)
+
+
+def test_pd_poles_match_design():
+    s = nadir_case()
+    ctx = context_of(s)
+    wn, zeta = 0.1, 0.7
+    pd = PD(Nadir(), natural_frequency=wn, damping=zeta, dump_gain=0.0)
+    pd.setup(ctx)
+    model = SpacecraftModel(s.spacecraft.to_spacecraft(), disturbances=())
+    x0 = np.concatenate([[1.0, 0, 0, 0], np.zeros(6)])
+    A, B = model.linearize(x0, np.zeros(6), np.zeros(15))
+    q_ref, w_ref = np.array([1.0, 0, 0, 0]), np.zeros(3)
+
+    def tau_w(dx):
+        q = np.asarray(qexp(dx[:3]))
+        tau = pd.control_torque(q, dx[3:6], np.zeros(3), q_ref, w_ref)
+        return pd.allocate(tau, np.zeros(3), None)[1]
+
+    eps = 1e-7
+    K = np.column_stack([(tau_w(eps * e) - tau_w(-eps * e)) / (2 * eps) for e in np.eye(6)])
+    Acl = A[:6, :6] + B[:6, 3:] @ K
+    ev = np.sort_complex(np.linalg.eigvals(Acl))
+    expect = np.sort_complex(np.repeat([complex(-zeta * wn, wn * math.sqrt(1 - zeta**2)),
+                                        complex(-zeta * wn, -wn * math.sqrt(1 - zeta**2))], 3))
+    np.testing.assert_allclose(ev, expect, rtol=1e-6)
+    J = pd.body_inertia
+    kp, kd = pd_gains(J, wn, zeta)
+    np.testing.assert_allclose(kp, 2 * wn**2 * J)
+    np.testing.assert_allclose(kd, 2 * zeta * wn * J)
+
+
+def test_allocation_delivers_torque():
+    s = nadir_case()
+    ctx = context_of(s)
+    pd = PD(Nadir(), dump_gain=0.01)
+    pd.setup(ctx)
+    b = np.array([2e-5, -1e-5, 3e-5])
+    h = np.array([1e-5, -2e-5, 3e-6])
+    tau = np.array([1e-6, -2e-6, 5e-7])
+    m, tw = pd.allocate(tau, h, b)
+    delivered = -pd.axes @ tw + np.cross(m * pd.duty, b)
+    np.testing.assert_allclose(delivered, tau, rtol=1e-12, atol=1e-20)
+    assert np.linalg.norm(m) > 0  # dumping is active
+    # no wheels: the magnetorquers deliver the part perpendicular to b
+    s0 = s.replace(spacecraft=dataclasses.replace(s.spacecraft, wheels=(), wheel_speed0=np.zeros(0)))
+    pd0 = PD(Nadir(), dump_gain=0.0)
+    pd0.setup(context_of(s0))
+    m0, tw0 = pd0.allocate(tau, np.zeros(0), b)
+    assert tw0.shape == (0,)
+    perp = tau - b * (tau @ b) / (b @ b)
+    np.testing.assert_allclose(np.cross(m0 * pd0.duty, b), perp, rtol=1e-9, atol=1e-20)
+
+
+def _run(s, pd):
+    fsw = ModularFlightSoftware([Mode("point", pd, DirectKnowledge())])
+    return run(s, progress=False, flight_software=fsw)
+
+
+def test_nadir_pointing_perfect_knowledge():
+    s = nadir_case(300.0)
+    res = _run(s, PD(Nadir()))
+    err = pointing_error_deg(res)
+    assert rms(err[100:]) <= 0.5
+    assert np.all(np.abs(res.dipole) <= 0.1 + 1e-12)
+    assert np.all(np.abs(res.wheel_torque_cmd) <= 1e-4 + 1e-15)
+
+
+def test_momentum_dumping_drains_wheels():
+    s = nadir_case(1200.0)
+    speed0 = np.full(3, 2000 * 2 * math.pi / 60)
+    s = s.replace(spacecraft=dataclasses.replace(s.spacecraft, wheel_speed0=speed0))
+    res = _run(s, PD(Nadir(), dump_gain=0.01))
+    h = np.linalg.norm(res.h_w, axis=1)
+    assert h[-1] < 0.5 * h[0]  # measured 0.30
+    err = pointing_error_deg(res)
+    assert rms(err[300:]) < 1.0
