@@ -241,7 +241,7 @@ class MagneticLQR:
         Usually :class:`~controllers.targets.Nadir` (the design assumes the reference turns
         at ``reference_rate``).
     max_angle, max_rate : float
-        Bryson scales (rad, rad/s).
+        Bryson scales (rad, rad/s) of ``Q``; ``R = diag(1/(duty·m_max)²)``.
     reference_rate : (3,) or None
         As in :class:`LQR`.
     samples : int
@@ -253,10 +253,18 @@ class MagneticLQR:
     (RAAN 0, from the scenario epoch), with the field of the on-board IGRF (degree 8)
     expressed in the LVLH axes, and includes the gravity-gradient stiffness of nadir
     pointing in ``A``. The on-board law is ``m = −R⁻¹ B(b_b)ᵀ P δx`` with the measured field.
+
+    The averaged design is valid only while the closed loop is slow compared with the orbital
+    variation of ``B(t)`` (Psiaki's asymptotic condition [2]_): with the default weights the
+    averaged closed-loop poles are ~1e-4 rad/s (a tenth of the orbit rate) and the Floquet
+    multipliers of the true periodic loop are ≤ 0.92 per orbit for the default spacecraft;
+    weights giving poles near or above the orbit rate (e.g. ``max_angle`` = 5°,
+    ``max_rate`` = 0.05 °/s) are *unstable* on the periodic system although the averaged
+    system is stable (tests/controllers/test_lqr.py shows both).
     """
 
-    def __init__(self, target: Target, max_angle: float = math.radians(5.0),
-                 max_rate: float = math.radians(0.05), reference_rate=None, samples: int = 120):
+    def __init__(self, target: Target, max_angle: float = 1.0, max_rate: float = 1e-4,
+                 reference_rate=None, samples: int = 120):
         if not isinstance(target, Target):
             raise TypeError(f"MagneticLQR: target={target!r} is not a controllers.targets.Target")
         self.target = target

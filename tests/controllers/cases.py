@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from simulation.flight_software import FSWContext
 from simulation.scenario import Scenario
 from simulation.sensors import GyroConfig, MagnetometerConfig, SensorSuiteConfig, StarTrackerConfig
 from symbolic.quaternion import qexp, qmul
@@ -52,3 +53,12 @@ def pointing_error_deg(results) -> np.ndarray:
 def rms(x) -> float:
     x = np.asarray(x, float)
     return math.sqrt(float(np.mean(x * x)))
+
+
+def context_of(s):
+    """The FSWContext the simulator would give for scenario ``s``."""
+    sc = s.spacecraft.to_spacecraft()
+    return FSWContext(epoch=s.epoch, period=1.0, inertia=np.asarray(sc.inertia), wheel_axes=sc.wheel_axes.T,
+                      wheel_inertia=sc.wheel_inertias, max_dipole=s.spacecraft.max_dipole,
+                      orbit_rate=s.orbit.mean_motion(), inclination=s.orbit.inclination(),
+                      rng=np.random.default_rng(0), spacecraft=s.spacecraft)

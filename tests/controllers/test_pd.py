@@ -15,22 +15,14 @@ import dataclasses
 import math
 
 import numpy as np
-from cases import nadir_case, pointing_error_deg, rms
+from cases import context_of, nadir_case, pointing_error_deg, rms
 
 from controllers import PD, Nadir, pd_gains
 from controllers.knowledge import DirectKnowledge
-from simulation.flight_software import FSWContext, Mode, ModularFlightSoftware
+from simulation.flight_software import Mode, ModularFlightSoftware
 from simulation.simulator import run
 from symbolic.model import SpacecraftModel
 from symbolic.quaternion import qexp
-
-
-def context_of(s):
-    sc = s.spacecraft.to_spacecraft()
-    return FSWContext(epoch=s.epoch, period=1.0, inertia=np.asarray(sc.inertia), wheel_axes=sc.wheel_axes.T,
-                      wheel_inertia=sc.wheel_inertias, max_dipole=s.spacecraft.max_dipole,
-                      orbit_rate=s.orbit.mean_motion(), inclination=s.orbit.inclination(),
-                      rng=np.random.default_rng(0), spacecraft=s.spacecraft)
 
 
 def test_pd_poles_match_design():
