@@ -333,7 +333,7 @@ class PointingMPC:
         return ca.nlpsol("mpc", "sqpmethod", nlp, opts)
 
     # --- solving -----------------------------------------------------------------------
-    def solve(self, x0, env, q_ref, omega_ref, h_nominal=None, t: float = 0.0):
+    def solve(self, x0, env, q_ref, omega_ref, h_nominal=None, t: float = 0.0, shift: bool = True):
         """Solve the OCP once and record it.
 
         Parameters
@@ -348,6 +348,9 @@ class PointingMPC:
             Wheel momenta to tend to, N·m·s (default 0).
         t : float
             Time stamp for the record, s.
+        shift : bool
+            Warm-start from the previous solution shifted by one step (a new control step);
+            ``False`` re-uses it unshifted (iterating again on the same problem).
 
         Returns
         -------
@@ -373,7 +376,7 @@ class PointingMPC:
         lbx, ubx = self._lbx.copy(), self._ubx.copy()
         lbx[self._idx_x[0]] = xs0
         ubx[self._idx_x[0]] = xs0
-        guess = self._initial_guess(xs0)
+        guess = self._initial_guess(xs0, shift)
         t0 = time.perf_counter()
         try:
             sol = self._nlp_solver(x0=guess, p=p, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg)
@@ -394,7 +397,11 @@ class PointingMPC:
         self.plan_x, self.plan_u = X, U
         return U
 
-    def _initial_guess(self, xs0):
+    def _initial_guess(self, xs0, shift=True):
+        if self._guess is not None and not shift:
+            g = self._guess.copy()
+            g[self._idx_x[0]] = xs0
+            return g
         if self._guess is None:
             g = np.zeros(self._nv)
             for i in self._idx_x:

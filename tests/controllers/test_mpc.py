@@ -1,0 +1,155 @@
+"""Nonlinear MPC: optimality against IPOPT, sign invariance, constraints, fallback, closed loop.
+
+All on the 3-wheel variant of the default scenario (nadir pointing).
+
+- the SQP and repeated real-time iterations (Gauss-Newton, hpipm) reach IPOPT's optimum
+  (the KKT point does not depend on the Hessian approximation): cost to 1e-6, first wheel
+  torques to 1e-3 of their bound, first dipole to 1e-2 of its bound (measured 6e-3: the
+  cost is nearly flat in the dipole);
+- the cost is sign-invariant: q_ref and −q_ref give the same plan (1e-8);
+- with a wheel-speed limit low enough to bind, the plan keeps every wheel within it and
+  the inputs within their boxes (1e-6 relative), with the limit active;
+- a forced failure (NaN environment over 30 s) never reaches the actuators: the shifted
+  previous plan is used, then the PD fallback; ``fallback_count`` counts every such step;
+- closed loop, perfect knowledge, RTI with N = 20 at 1 s: ≤ 0.5° RMS after 100 s (measured
+  0.007°), dipole, wheel torque and wheel speed limits never exceeded, no fallback.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from cases import nadir_case, pointing_error_deg, rms
+
+from controllers import Nadir, PointingMPC
+from controllers.horizon import OnboardEnvironment
+from controllers.knowledge import DirectKnowledge
+from simulation.flight_software import Mode, ModularFlightSoftware
+from simulation.simulator import run
+from symbolic.environment_vector import pack_env
+from symbolic.model import SpacecraftModel
+
+N = 20
+
+
+def problem(s=None, error_deg=(5.0, -4.0, 3.0)):
+    s = s or nadir_case(error_deg=error_deg)
+    model = SpacecraftModel(s.spacecraft.to_spacecraft(), disturbances=("gravity_gradient",))
+    prop, off = s.orbit.build(s.epoch)
+    tt = np.arange(N + 1) * 1.0
+    r, v = prop.propagate(tt + off)
+    b = np.tile([2e-5, 1e-5, -2e-5], (N, 1))
+    env = pack_env(r[:-1], v[:-1], b, np.tile([1.0, 0, 0], (N, 1)), 1.0, 0.0)
+    q_ref, w_ref = Nadir().reference(tt, r, v)
+    x0 = np.concatenate([s.q0, s.omega0, np.zeros(model.n_wheels)])
+    return model, x0, env, q_ref, w_ref
+
+
+def scaled_u0(mpc, U):
+    return U[0] / mpc._su
+
+
+def test_sqp_and_rti_reach_the_ipopt_optimum():
+    model, x0, env, q_ref, w_ref = problem()
+    ref = PointingMPC(Nadir(), horizon=N, solver="ipopt", model=model)
+    u_ref = scaled_u0(ref, ref.solve(x0, env, q_ref, w_ref))
+    assert ref.stats[-1].success and ref.stats[-1].status == "Solve_Succeeded"
+    p = np.concatenate([x0, env.ravel(), q_ref.ravel(), w_ref.ravel(), np.zeros(3)])
+    cost_ref = float(ref._cost(ref._guess, p))
+    sqp = PointingMPC(Nadir(), horizon=N, solver="sqp", model=model)
+    u_sqp = scaled_u0(sqp, sqp.solve(x0, env, q_ref, w_ref))
+    rti = PointingMPC(Nadir(), horizon=N, solver="rti", model=model)
+    for _ in range(15):  # the same problem again: each call is one more SQP iteration
+        u_rti = scaled_u0(rti, rti.solve(x0, env, q_ref, w_ref, shift=False))
+    assert all(r.iterations == 1 for r in rti.stats)
+    for c, u in ((sqp, u_sqp), (rti, u_rti)):
+        assert float(c._cost(c._guess, p)) == pytest.approx(cost_ref, rel=1e-6)
+        np.testing.assert_allclose(u[3:], u_ref[3:], atol=1e-3)  # wheel torques
+        # the dipole barely changes the cost (flat direction): equal to 1 % of its bound
+        np.testing.assert_allclose(u[:3], u_ref[:3], atol=1e-2)
+
+
+def test_cost_is_sign_invariant():
+    model, x0, env, q_ref, w_ref = problem()
+    a = PointingMPC(Nadir(), horizon=N, solver="ipopt", model=model)
+    b = PointingMPC(Nadir(), horizon=N, solver="ipopt", model=model)
+    ua = a.solve(x0, env, q_ref, w_ref)
+    ub = b.solve(x0, env, -q_ref, w_ref)
+    np.testing.assert_allclose(ub / a._su, ua / a._su, atol=1e-8)
+
+
+def test_constraints_hold_and_bind():
+    s = nadir_case(error_deg=(40.0, -30.0, 20.0))
+    slow = [dataclasses.replace(w, max_speed=60.0) for w in s.spacecraft.wheels]
+    s = s.replace(spacecraft=dataclasses.replace(s.spacecraft, wheels=tuple(slow)))
+    model, x0, env, q_ref, w_ref = problem(s)
+    mpc = PointingMPC(Nadir(), horizon=N, solver="ipopt", model=model)
+    U = mpc.solve(x0, env, q_ref, w_ref)
+    assert mpc.stats[-1].success
+    speed = model.wheel_speed(mpc.plan_x)
+    assert np.max(np.abs(speed[1:])) <= 60.0 * (1 + 1e-6)
+    assert np.max(np.abs(speed[1:])) >= 60.0 * (1 - 1e-3)  # the limit binds
+    assert np.all(np.abs(U[:, :3]) <= mpc.duty * 0.1 * (1 + 1e-6))  # duty (1 without a context) x max
+    assert np.all(np.abs(U[:, 3:]) <= 0.98 * 1e-4 * (1 + 1e-6))
+
+
+def _closed_loop(mpc, duration=300.0):
+    s = nadir_case(duration)
+    fsw = ModularFlightSoftware([Mode("point", mpc, DirectKnowledge())])
+    return s, run(s, progress=False, flight_software=fsw)
+
+
+def test_forced_failure_falls_back():
+    onboard = OnboardEnvironment()
+    ctx = {}
+
+    def env_horizon(t, meas, offsets):
+        if "set" not in ctx:
+            onboard.setup(mpc.context)
+            ctx["set"] = True
+        env = onboard.predict(t, meas.reference, offsets)[0]
+        return env * np.nan if 50.0 <= t < 80.0 else env
+
+    mpc = PointingMPC(Nadir(), horizon=N, solver="rti", env_horizon=env_horizon)
+    s, res = _closed_loop(mpc, 150.0)
+    failed = [r for r in mpc.stats if not r.success]
+    assert len(failed) == 30 and mpc.fallback_count == 30
+    assert [r.fallback for r in failed] == ["shifted"] * (N - 1) + ["pd"] * (30 - N + 1)
+    assert np.all(np.isfinite(res.dipole_cmd)) and np.all(np.isfinite(res.wheel_torque_cmd))
+    assert mpc.summary()["fallback_count"] == 30
+    assert rms(pointing_error_deg(res)[100:]) < 0.5
+
+
+def test_closed_loop_nadir_rti():
+    mpc = PointingMPC(Nadir(), horizon=N, solver="rti")
+    s, res = _closed_loop(mpc)
+    err = pointing_error_deg(res)
+    assert rms(err[100:]) <= 0.5
+    assert mpc.fallback_count == 0
+    assert np.all(np.abs(res.dipole) <= 0.1 + 1e-12)
+    assert np.all(np.abs(res.wheel_torque_cmd) <= 1e-4 + 1e-15)
+    assert np.all(np.abs(res.wheel_speed) <= 8000 * 2 * math.pi / 60)
+    summ = mpc.summary()
+    assert summ["solves"] == len(res.t) and summ["failures"] == 0
+
+
+@pytest.mark.slow
+def test_closed_loop_nadir_ipopt_matches_rti():
+    _, res_i = _closed_loop(PointingMPC(Nadir(), horizon=N, solver="ipopt"))
+    _, res_r = _closed_loop(PointingMPC(Nadir(), horizon=N, solver="rti"))
+    ei, er = pointing_error_deg(res_i)[100:], pointing_error_deg(res_r)[100:]
+    assert rms(ei) <= 0.5 and abs(rms(er) - rms(ei)) < 0.05
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="solver"):
+        PointingMPC(Nadir(), solver="magic")
+    with pytest.raises(ValueError, match="horizon"):
+        PointingMPC(Nadir(), horizon=1)
+    with pytest.raises(TypeError):
+        PointingMPC("nadir")
+    model, x0, env, q_ref, w_ref = problem()
+    mpc = PointingMPC(Nadir(), horizon=N, model=model)
+    with pytest.raises(ValueError, match="env"):
+        mpc.solve(x0, env[:-1], q_ref, w_ref)
