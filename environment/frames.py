@@ -25,9 +25,9 @@ from __future__ import annotations
 
 import erfa
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from environment._checks import as_vectors, check_jd
+from environment._grid import sample_or_interpolate
 from environment.constants import (
     EARTH_ROTATION_RATE,
     SECONDS_PER_DAY,
@@ -35,7 +35,7 @@ from environment.constants import (
     WGS84_A,
     WGS84_F,
 )
-from environment.time import _split
+from environment.time import _split, utc_to_tai_2
 
 __all__ = [
     "gcrf_to_itrf",
@@ -59,7 +59,7 @@ def _tt_ut1(jd_utc, dut1):
     """Two-part TT and UT1 Julian dates from UTC ones."""
     jd = check_jd(jd_utc)
     u1, u2 = _split(jd)
-    a1, a2 = erfa.utctai(u1, u2)
+    a1, a2 = utc_to_tai_2(u1, u2)
     tt = (a1, a2 + TT_MINUS_TAI / SECONDS_PER_DAY)
     ut1 = (u1, u2 + np.asarray(dut1, dtype=float) / SECONDS_PER_DAY)
     return jd, tt, ut1
@@ -73,18 +73,14 @@ def _cip_xys(tt1, tt2):
     days = (tt1 - ref) + tt2
     if days.size <= _DIRECT_LIMIT:
         return erfa.xys06a(tt1, tt2)
-    lo, hi = days.min(), days.max()
-    n = max(int(np.ceil((hi - lo) / _GRID_STEP_DAYS)), 1) + 1
-    if n >= days.size:
-        return erfa.xys06a(tt1, tt2)
-    grid = lo + _GRID_STEP_DAYS * np.arange(-1, n + 2)
-    x, y, s = erfa.xys06a(np.full(grid.shape, ref), grid)
-    out = CubicSpline(grid, np.stack([x, y, s], axis=-1), axis=0)(days)
+    out = sample_or_interpolate(
+        lambda d: np.stack(erfa.xys06a(np.full(d.shape, ref), d), axis=-1), days, _GRID_STEP_DAYS
+    )
     return out[..., 0], out[..., 1], out[..., 2]
 
 
 def _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp):
-    """Return (C, era, W): GCRF→CIRS matrix, Earth rotation angle, TIRS→ITRF matrix."""
+    """Return (C, era, W): GCRF→CIRS matrices, Earth rotation angles, TIRS→ITRF matrices."""
     jd, tt, ut1 = _tt_ut1(jd_utc, dut1)
     shape = np.shape(jd)
     x, y, s = _cip_xys(*tt)
@@ -92,8 +88,21 @@ def _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp):
     era = erfa.era00(np.atleast_1d(ut1[0]), np.atleast_1d(ut1[1]))
     sp = erfa.sp00(np.atleast_1d(tt[0]), np.atleast_1d(tt[1]))
     w = erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, sp)
-    w = np.broadcast_to(w, c.shape)
-    return c.reshape(shape + (3, 3)), era.reshape(shape), w.reshape(shape + (3, 3))
+    w = np.broadcast_to(w, c.shape).reshape(shape + (3, 3))
+    return c.reshape(shape + (3, 3)), era.reshape(shape), w
+
+
+def _matrices(jd_utc, dut1, xp, yp, lod):
+    """GCRF→ITRF matrices M and their time derivatives dM/dt (1/s), sharing one evaluation."""
+    c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
+    r3 = _rot3(era)
+    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    # d R3(θ)/dt = ω S R3(θ), S = [[0, 1, 0], [-1, 0, 0], [0, 0, 0]]: rows 0, 1 of R3 swapped
+    d = np.zeros_like(r3)
+    d[..., 0, :2] = r3[..., 1, :2]
+    d[..., 1, :2] = -r3[..., 0, :2]
+    wr = w @ r3
+    return wr @ c, w @ (np.asarray(omega)[..., None, None] * d) @ c
 
 
 def _rot3(angle) -> np.ndarray:
@@ -135,19 +144,27 @@ def gcrf_to_itrf_rate(jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0) -> np.ndarray:
     The slow precession-nutation and polar-motion rates (< 1e-11 rad/s) are neglected.
     ``lod`` is the excess length of day in seconds (IERS), which scales the rotation rate.
     """
-    c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
-    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
-    cr, sr = np.cos(era), np.sin(era)
-    d = np.zeros(np.shape(era) + (3, 3))
-    d[..., 0, 0] = -sr
-    d[..., 0, 1] = cr
-    d[..., 1, 0] = -cr
-    d[..., 1, 1] = -sr
-    return w @ (np.asarray(omega)[..., None, None] * d) @ c
+    return _matrices(jd_utc, dut1, xp, yp, lod)[1]
 
 
 def _apply(m, v):
     return np.einsum("...ij,...j->...i", m, v)
+
+
+def _rotz(angle, v, sign: float = 1.0) -> np.ndarray:
+    """Apply the frame rotation about z by ``sign·angle`` (as :func:`_rot3`) to vectors (..., 3)."""
+    c, s = np.cos(angle), sign * np.sin(angle)
+    out = np.empty(np.broadcast_shapes(np.shape(v), np.shape(angle) + (3,)))
+    out[..., 0] = c * v[..., 0] + s * v[..., 1]
+    out[..., 1] = -s * v[..., 0] + c * v[..., 1]
+    out[..., 2] = v[..., 2]
+    return out
+
+
+def _omega_cross(omega, r) -> np.ndarray:
+    """ω ẑ × r for the Earth's rotation rate ω (rad/s) about the z axis."""
+    w = np.asarray(omega, dtype=float)[..., None]
+    return np.stack([-w[..., 0] * r[..., 1], w[..., 0] * r[..., 0], np.zeros(r.shape[:-1])], axis=-1)
 
 
 def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
@@ -159,9 +176,11 @@ def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0
     """
     r = as_vectors(r_gcrf, "r_gcrf")
     v = as_vectors(v_gcrf, "v_gcrf")
-    m = gcrf_to_itrf(jd_utc, dut1, xp, yp)
-    md = gcrf_to_itrf_rate(jd_utc, dut1, xp, yp, lod)
-    return _apply(m, r), _apply(m, v) + _apply(md, r)
+    c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
+    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    r_t = _rotz(era, _apply(c, r))
+    v_t = _rotz(era, _apply(c, v)) - _omega_cross(omega, r_t)
+    return _apply(w, r_t), _apply(w, v_t)
 
 
 def itrf_to_gcrf(r_itrf, v_itrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
@@ -173,11 +192,13 @@ def itrf_to_gcrf(r_itrf, v_itrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     """
     r = as_vectors(r_itrf, "r_itrf")
     v = as_vectors(v_itrf, "v_itrf")
-    m = gcrf_to_itrf(jd_utc, dut1, xp, yp)
-    md = gcrf_to_itrf_rate(jd_utc, dut1, xp, yp, lod)
-    mt = np.swapaxes(m, -1, -2)
-    rg = _apply(mt, r)
-    return rg, _apply(mt, v - _apply(md, rg))
+    c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
+    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    wt = np.swapaxes(w, -1, -2)
+    ct = np.swapaxes(c, -1, -2)
+    r_t = _apply(wt, r)
+    v_t = _apply(wt, v) + _omega_cross(omega, r_t)
+    return _apply(ct, _rotz(era, r_t, -1.0)), _apply(ct, _rotz(era, v_t, -1.0))
 
 
 def _teme_to_pef(jd_utc, dut1):
@@ -279,7 +300,7 @@ def geodetic_to_itrf(lat, lon, h):
     bad = ~(np.abs(lat) <= np.pi / 2 + 1e-12)
     if np.any(bad):
         v = np.atleast_1d(lat)[np.atleast_1d(bad)][0]
-        raise ValueError(f"latitude {np.degrees(v)!r} deg is outside [-90, 90] deg")
+        raise ValueError(f"latitude {float(np.degrees(v))!r} deg is outside [-90, 90] deg")
     lat = np.clip(lat, -np.pi / 2, np.pi / 2)
     lat, lon, h = np.broadcast_arrays(lat, lon, h)
     return erfa.gd2gce(WGS84_A, WGS84_F, lon, lat, h)

@@ -83,6 +83,7 @@ def summarize(data: dict, meta: dict) -> dict:
                                 if wheel is not None and wheel.size else 0.0),
         "max_dipole_Am2": float(np.max(np.linalg.norm(data["dipole"], axis=1))) if len(t) else 0.0,
         "final_mode": meta.get("final_mode", ""),
+        "compiled": meta.get("compiled", False),
     }
 
 
@@ -124,8 +125,8 @@ class Results:
         """One row per log instant; vector fields become ``name_0``, ``name_1``, … columns."""
         cols, names = [], []
         n = len(self.data["t"])
-        for k, a in self.data.items():
-            a = np.asarray(a)
+        for k in ["t", *(k for k in self.data if k != "t")]:
+            a = np.asarray(self.data[k])
             if a.ndim == 0 or a.shape[0] != n or a.dtype.kind not in "fiub":
                 continue
             flat = a.reshape(n, -1).astype(float)

@@ -96,7 +96,44 @@ def quantise(x: np.ndarray, step: float) -> np.ndarray:
     """Round ``x`` to the nearest multiple of ``step`` (no-op for ``step == 0``)."""
     if step <= 0.0:
         return x
-    return np.round(x / step) * step
+    return np.rint(x / step) * step
+
+
+class _RowStream:
+    """Rows of a random sequence served from blocks made by ``produce(n) -> (n, width)``.
+
+    The sequence does not depend on how the rows are requested (one batch of N equals N
+    single requests), so a sensor sampled in a loop or in one batch gives the same numbers,
+    and a sensor's per-sample cost is a slice.
+    """
+
+    def __init__(self, produce, block: int = 2048):
+        self.produce = produce
+        self.block = block
+        self._buf = None
+        self._pos = 0
+
+    def take(self, n: int | None = None) -> np.ndarray:
+        """One row for ``n=None``, else ``(n, width)``."""
+        m = 1 if n is None else n
+        if self._buf is None or self._pos + m > len(self._buf):
+            rest = None if self._buf is None else self._buf[self._pos:]
+            fresh = self.produce(max(self.block, m - (0 if rest is None else len(rest))))
+            self._buf = fresh if rest is None or not len(rest) else np.vstack([rest, fresh])
+            self._pos = 0
+        out = self._buf[self._pos:self._pos + m]
+        self._pos += m
+        return out[0] if n is None else out
+
+
+def _NormalStream(rng: np.random.Generator, width: int) -> _RowStream:
+    """Standard normal draws, ``width`` per row."""
+    return _RowStream(lambda n: rng.standard_normal((n, width)))
+
+
+def _lead(x: np.ndarray) -> int | None:
+    """None for one sample (1-D input), else the number of rows."""
+    return None if x.ndim == 1 else x.shape[0]
 
 
 def _check_rate(rate: float, name: str) -> None:
@@ -163,10 +200,12 @@ class Gyro:
     def __init__(self, config: GyroConfig, rng: np.random.Generator):
         _check_rate(config.rate, "gyro")
         self.config = config
-        self.rng = rng
+        self._rng = rng
         self.period = 1.0 / config.rate
-        self.bias = np.array(config.bias, dtype=float)
+        self._bias = np.array(config.bias, dtype=float)  # random-walk bias after the last block
         self._gm = np.zeros(3)
+        self._errors = _RowStream(self._error_block)
+        self.bias = self._bias.copy()
         self._m = _error_matrix(config.scale_factor, config.misalignment)
         dt = self.period
         self._sig_noise = math.sqrt(config.arw**2 / dt + config.rrw**2 * dt / 12.0)
@@ -178,33 +217,42 @@ class Gyro:
             self._phi = 0.0
             self._sig_gm = 0.0
 
-    def measure(self, t, omega_b) -> Reading:
-        """Sample the body rate ``omega_b`` (rad/s, body) at time(s) ``t`` (s)."""
-        w = np.asarray(omega_b, dtype=float)
-        single = w.ndim == 1
-        w2 = w.reshape(1, 3) if single else w
-        n = w2.shape[0]
-        draws = self.rng.standard_normal((n, 9 if self._sig_gm else 6))
-        walk = np.cumsum(self._sig_walk * draws[:, 3:6], axis=0)
-        b_prev = self.bias + np.vstack([np.zeros((1, 3)), walk[:-1]])
-        b_next = self.bias + walk
-        self.bias = b_next[-1].copy()
-        mean_bias = 0.5 * (b_prev + b_next)
+    def _error_block(self, n: int) -> np.ndarray:
+        """(n, 6): additive output error (mean bias + white noise) and the mean bias of the
+        next ``n`` samples, the bias recursions run along the block."""
+        d = self._rng.standard_normal((n, 9 if self._sig_gm else 6))
+        walk = self._bias + np.cumsum(self._sig_walk * d[:, 3:6], axis=0)
+        prev = np.vstack([self._bias[None], walk[:-1]])
+        self._bias = walk[-1].copy()
+        bias = 0.5 * (prev + walk)
         if self._sig_gm:
-            gm = np.empty((n, 3))
-            g = self._gm
-            for i in range(n):  # first-order recursion along the successive samples
-                g = self._phi * g + self._sig_gm * draws[i, 6:9]
-                gm[i] = g
-            self._gm = g
-            mean_bias = mean_bias + gm
-        out = w2 @ self._m.T + mean_bias + self._sig_noise * draws[:, 0:3]
-        out = quantise(out, self.config.resolution)
-        valid = np.all(np.abs(w2) <= self.config.range, axis=1)
-        out = np.clip(out, -self.config.range, self.config.range)
-        if single:
-            return Reading(t, out[0], bool(valid[0]))
-        return Reading(np.asarray(t), out, valid)
+            from scipy.signal import lfilter
+
+            gm, _ = lfilter([self._sig_gm], [1.0, -self._phi], d[:, 6:9], axis=0,
+                            zi=(self._phi * self._gm)[None, :])
+            self._gm = gm[-1].copy()
+            bias = bias + gm
+        return np.hstack([bias + self._sig_noise * d[:, 0:3], bias])
+
+    def measure(self, t, omega_b) -> Reading:
+        """Sample the body rate ``omega_b`` (rad/s, body) at time(s) ``t`` (s).
+
+        After the call, ``self.bias`` holds the true mean bias of the (last) sample, rad/s.
+        """
+        w = np.asarray(omega_b, dtype=float)
+        n = _lead(w)
+        e = self._errors.take(n)
+        self.bias = e[..., 3:6] if n is None else e[-1, 3:6]
+        out = w @ self._m.T + e[..., 0:3]
+        if self.config.resolution:
+            out = quantise(out, self.config.resolution)
+        lim = self.config.range
+        if lim < math.inf:
+            valid = (np.abs(w) <= lim).all(axis=-1)
+            out = np.minimum(np.maximum(out, -lim), lim)
+        else:
+            valid = np.ones(w.shape[:-1], bool)
+        return Reading(t, out, bool(valid) if n is None else valid)
 
 
 # ---------------------------------------------------------------------------------------
@@ -249,21 +297,23 @@ class Magnetometer:
     def __init__(self, config: MagnetometerConfig, rng: np.random.Generator):
         _check_rate(config.rate, "magnetometer")
         self.config = config
-        self.rng = rng
         self.period = 1.0 / config.rate
         self._m = _error_matrix(config.scale_factor, config.misalignment)
-        self._bias = np.array(config.bias, dtype=float)
+        bias = np.array(config.bias, dtype=float)
+        self._errors = _RowStream(lambda n: bias + config.noise * rng.standard_normal((n, 3)))
 
     def measure(self, t, b_body, dipole_on=None) -> Reading:
         """Sample the field ``b_body`` (T, body); ``dipole_on`` (A·m², body) is the torquer
         dipole active during the sample (None or zeros when sampled with the torquers off)."""
         b = np.asarray(b_body, dtype=float)
-        out = b @ self._m.T + self._bias + self.config.noise * self.rng.standard_normal(b.shape)
+        out = b @ self._m.T + self._errors.take(_lead(b))
         if dipole_on is not None and self.config.torquer_coupling:
             out = out + self.config.torquer_coupling * np.asarray(dipole_on, dtype=float)
-        out = quantise(out, self.config.resolution)
-        valid = np.all(np.abs(out) < self.config.range, axis=-1)
-        out = np.clip(out, -self.config.range, self.config.range)
+        if self.config.resolution:
+            out = quantise(out, self.config.resolution)
+        lim = self.config.range
+        valid = (np.abs(out) < lim).all(axis=-1)
+        out = np.minimum(np.maximum(out, -lim), lim)
         return Reading(t, out, valid if out.ndim > 1 else bool(valid))
 
 
@@ -317,7 +367,8 @@ class CoarseSunSensors:
         if not 0 < config.fov <= math.pi / 2:
             raise ValueError(f"sun_sensors.fov: must be in (0, 90] deg, got {math.degrees(config.fov)} deg")
         self.config = config
-        self.rng = rng
+        k = n.shape[0]
+        self._noise = _RowStream(lambda m: config.noise * rng.standard_normal((m, k)))
         self.period = 1.0 / config.rate
         self.normals = n / np.linalg.norm(n, axis=1, keepdims=True)
         self._cos_fov = math.cos(config.fov)
@@ -342,13 +393,16 @@ class CoarseSunSensors:
         """
         s = np.asarray(s_body, dtype=float)
         c = s @ self.normals.T
-        lit = np.where(c >= self._cos_fov, c, 0.0)
+        lit = c * (c >= self._cos_fov)
         flux = np.asarray(nu, dtype=float) * (AU / np.asarray(sun_distance, dtype=float)) ** 2
         out = lit * flux[..., None] if np.ndim(flux) else lit * flux
         if self.config.albedo and albedo_irradiance is not None:
-            out = out + np.asarray(albedo_irradiance, dtype=float) / SOLAR_FLUX_1AU
-        out = self.config.scale * out + self.config.noise * self.rng.standard_normal(out.shape)
-        out = quantise(np.maximum(out, 0.0), self.config.resolution)
+            out = out + np.asarray(albedo_irradiance, dtype=float) * (1.0 / SOLAR_FLUX_1AU)
+        if self.config.scale != 1.0:
+            out = self.config.scale * out
+        out = np.maximum(out + self._noise.take(_lead(s)), 0.0)
+        if self.config.resolution:
+            out = quantise(out, self.config.resolution)
         return Reading(t, out, np.ones(out.shape[:-1], bool) if out.ndim > 1 else True)
 
 
@@ -402,7 +456,7 @@ class FineSunSensor:
     def __init__(self, config: FineSunSensorConfig, rng: np.random.Generator):
         _check_rate(config.rate, "fine_sun_sensor")
         self.config = config
-        self.rng = rng
+        self._noise = _NormalStream(rng, 2)
         self.period = 1.0 / config.rate
         self.frame = _sensor_frame(config.boresight, config.x_axis)
         self._cos_fov = math.cos(config.fov)
@@ -411,7 +465,7 @@ class FineSunSensor:
         """Sample the sensor; ``s_body`` unit satellite→Sun (body), ``nu`` illumination."""
         s = np.asarray(s_body, dtype=float) @ self.frame.T
         ang = np.stack([np.arctan2(s[..., 0], s[..., 2]), np.arctan2(s[..., 1], s[..., 2])], axis=-1)
-        ang = ang + self.config.noise * self.rng.standard_normal(ang.shape)
+        ang = ang + self.config.noise * self._noise.take(_lead(s))
         valid = (s[..., 2] >= self._cos_fov) & (np.asarray(nu) >= self.config.min_illumination)
         return Reading(t, ang, valid if np.ndim(valid) else bool(valid))
 
@@ -457,7 +511,7 @@ class StarTracker:
     def __init__(self, config: StarTrackerConfig, rng: np.random.Generator):
         _check_rate(config.rate, "star_tracker")
         self.config = config
-        self.rng = rng
+        self._noise = _NormalStream(rng, 3)
         self.period = 1.0 / config.rate
         self.frame = _sensor_frame(config.boresight, config.x_axis)
         self._sigma = np.array([config.noise_cross, config.noise_cross, config.noise_about])
@@ -476,7 +530,8 @@ class StarTracker:
         """
         from symbolic.quaternion import error_quaternion, qmul
 
-        err = (self.rng.standard_normal(np.shape(q)[:-1] + (3,)) * self._sigma) @ self.frame
+        q = np.asarray(q, dtype=float)
+        err = (self._noise.take(None if q.ndim == 1 else q.shape[0]) * self._sigma) @ self.frame
         qm = qmul(q, error_quaternion(err))
         bore = self.frame[2]
         cos_sun = np.asarray(s_body) @ bore
@@ -518,14 +573,14 @@ class GPS:
     def __init__(self, config: GPSConfig, rng: np.random.Generator):
         _check_rate(config.rate, "gps")
         self.config = config
-        self.rng = rng
+        self._noise = _NormalStream(rng, 6)
         self.period = 1.0 / config.rate
         self._sigma = np.array([config.position_noise] * 3 + [config.velocity_noise] * 3)
 
     def measure(self, t, r_gcrf, v_gcrf) -> Reading:
         """Sample the receiver; ``r_gcrf`` (m) and ``v_gcrf`` (m/s, inertial)."""
         rv = np.concatenate([np.asarray(r_gcrf, float), np.asarray(v_gcrf, float)], axis=-1)
-        out = rv + self._sigma * self.rng.standard_normal(rv.shape)
+        out = rv + self._sigma * self._noise.take(_lead(rv))
         return Reading(t, out, np.ones(out.shape[:-1], bool) if out.ndim > 1 else True)
 
 
