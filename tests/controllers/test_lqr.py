@@ -17,12 +17,12 @@ import math
 
 import numpy as np
 import scipy.linalg
-from cases import context_of, nadir_case
 
 from controllers import LQR, MagneticLQR, Nadir
 from controllers.lqr import _attitude_error_state, _magnetic_input_matrix
 from symbolic.model import SpacecraftModel
 from symbolic.quaternion import qexp, qmul
+from tests.controllers.cases import context_of, nadir_case
 
 
 def _lqr():

@@ -12,13 +12,13 @@ import math
 
 import numpy as np
 import pytest
-from cases import context_of, nadir_case, rms
 
 from controllers import DetumbleAndPoint, rate_above
 from simulation.flight_software import Estimate, Measurements, Reference
 from simulation.results import angle_between_deg
 from simulation.sensors import Reading
 from simulation.simulator import run
+from tests.controllers.cases import context_of, nadir_case, rms
 
 REF = Reference(b_gcrf=np.array([2e-5, 1e-5, -3e-5]), sun_gcrf=np.array([1.0, 0, 0]),
                 r_gcrf=np.array([7.0e6, 0, 0]), v_gcrf=np.array([0, 7.5e3, 0]), eclipse=False)

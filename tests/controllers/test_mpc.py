@@ -20,7 +20,6 @@ import math
 
 import numpy as np
 import pytest
-from cases import nadir_case, pointing_error_deg, rms
 
 from controllers import Nadir, PointingMPC
 from controllers.horizon import OnboardEnvironment
@@ -29,6 +28,7 @@ from simulation.flight_software import Mode, ModularFlightSoftware
 from simulation.simulator import run
 from symbolic.environment_vector import pack_env
 from symbolic.model import SpacecraftModel
+from tests.controllers.cases import nadir_case, pointing_error_deg, rms
 
 N = 20
 

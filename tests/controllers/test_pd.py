@@ -15,7 +15,6 @@ import dataclasses
 import math
 
 import numpy as np
-from cases import context_of, nadir_case, pointing_error_deg, rms
 
 from controllers import PD, Nadir, pd_gains
 from controllers.knowledge import DirectKnowledge
@@ -23,6 +22,7 @@ from simulation.flight_software import Mode, ModularFlightSoftware
 from simulation.simulator import run
 from symbolic.model import SpacecraftModel
 from symbolic.quaternion import qexp
+from tests.controllers.cases import context_of, nadir_case, pointing_error_deg, rms
 
 
 def test_pd_poles_match_design():
