@@ -8,7 +8,10 @@ with ``controllers.PointingMPC`` for horizons N = 20 and 30 and the settings
 - ``rti``: one Gauss-Newton SQP iteration per step, hpipm, shifted warm start, SX virtual
   machine;
 - ``rti-jit``: the same with the NLP functions compiled by CasADi's JIT (``-O1``; build
-  time listed).
+  time listed);
+- ``rti-qp``: the same iteration as one QP-data function + hpipm, without ``sqpmethod``;
+- ``rti-qp-compiled``: that function compiled to C (cached on disk: the first run pays the
+  build).
 
 Each setting reports the median, 99th percentile and maximum wall time of its solves (the
 whole ``nlpsol`` call: derivative evaluations, QP, conversions), the pointing error after
@@ -31,7 +34,8 @@ from benchmarks._harness import Row
 DURATION = 300.0
 SETTLE = 100.0
 HORIZONS = (20, 30)
-SETTINGS = (("ipopt", "ipopt", False), ("rti", "rti", False), ("rti-jit", "rti", True))
+SETTINGS = (("ipopt", "ipopt", False), ("rti", "rti", False), ("rti-jit", "rti", True),
+            ("rti-qp", "rti-qp", False), ("rti-qp-compiled", "rti-qp", True))
 
 
 def _example():

@@ -25,6 +25,11 @@ Solvers (``solver=``):
   ``"osqp"``, ``"qrqp"``), warm-started from the previous solution shifted by one step.
 - ``"rti"``: the real-time iteration of Diehl et al. [2]_: the same, one SQP iteration per
   control step.
+- ``"rti-qp"``: the same iteration without ``sqpmethod``: one function (optionally compiled
+  to C and cached on disk, ``jit=True``) returns the Gauss-Newton QP at the shifted guess
+  and hpipm solves it directly. Its step equals the ``"rti"`` step to rounding
+  (tests/controllers/test_mpc.py); it saves ``sqpmethod``'s second derivative evaluation
+  and bookkeeping, which dominate the real-time budget. (``max_iter`` is 1 by design.)
 
 Every solve appends a :class:`SolveRecord` to ``stats`` (wall time, iterations, status);
 a failed solve (solver status, non-finite or out-of-bounds result) never reaches the
@@ -65,8 +70,28 @@ from symbolic.quaternion import qconj, qmul, rotate_inv
 
 __all__ = ["PointingMPC", "MPCWeights", "SolveRecord"]
 
-SOLVERS = ("ipopt", "sqp", "rti")
+SOLVERS = ("ipopt", "sqp", "rti", "rti-qp")
 QP_SOLVERS = ("hpipm", "osqp", "qrqp")
+
+
+class _Buffers:
+    """Preallocated input/output buffers of a ``casadi.Function`` (its ``buffer()`` path):
+    calls pass and return the *non-zeros* of sparse arguments, with no DM conversion."""
+
+    def __init__(self, fn: ca.Function):
+        self._buf, self._trigger = fn.buffer()
+        self.inp = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self.out = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        for i, a in enumerate(self.inp):
+            self._buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(self.out):
+            self._buf.set_res(i, memoryview(a))
+
+    def __call__(self, *args):
+        for buf, a in zip(self.inp, args):  # noqa: B905 (trailing inputs keep their zeros)
+            buf[:] = a
+        self._trigger()
+        return self.out
 
 
 @dataclass(frozen=True)
@@ -118,14 +143,15 @@ class PointingMPC:
         Step, s (also the assumed flight-software period in ``command``).
     substeps : int
         RK4 sub-steps per ``dt`` in the prediction model.
-    solver : {"rti", "sqp", "ipopt"}
+    solver : {"rti", "rti-qp", "sqp", "ipopt"}
     qp_solver : {"hpipm", "osqp", "qrqp"}
         QP solver of the SQP settings.
     weights : MPCWeights
     disturbances : tuple of str
         Disturbance torques of the prediction model (:data:`symbolic.model.DISTURBANCES`).
     max_iter : int or None
-        SQP/IPOPT iteration limit (default: 1 for "rti", 20 for "sqp", 200 for "ipopt").
+        SQP/IPOPT iteration limit (default: 1 for "rti"/"rti-qp", 20 for "sqp", 200 for
+        "ipopt").
     env_horizon : callable or None
         ``env_horizon(t, measurements, offsets) -> (N, N_ENV)``; None uses
         :class:`controllers.horizon.OnboardEnvironment` (on-board IGRF of degree 8).
@@ -137,9 +163,11 @@ class PointingMPC:
     solver_options : dict or None
         Extra options merged into the ``casadi.nlpsol`` options.
     jit : bool
-        Compile the NLP's functions to C with the system compiler (CasADi JIT, ``-O1``):
-        about 5× faster derivative evaluations, at a build time of about a minute for
-        N = 20 (no cache; for long runs and benchmarks, not for quick tests).
+        Compile to C with the system compiler (``-O1``): for ``"rti-qp"`` the QP-data
+        function, cached on disk (:mod:`controllers._compile`; about 50 s the first time
+        for N = 20, then a load); for the other settings the NLP's functions through
+        CasADi's JIT (about a minute at every build, no cache). About 5× faster
+        derivative evaluations; for long runs and benchmarks rather than quick tests.
 
     Attributes
     ----------
@@ -174,7 +202,7 @@ class PointingMPC:
         self.qp_solver = qp_solver
         self.weights = weights or MPCWeights()
         self.disturbances = tuple(disturbances)
-        default_iter = {"rti": 1, "sqp": 20, "ipopt": 200}[solver]
+        default_iter = {"rti": 1, "rti-qp": 1, "sqp": 20, "ipopt": 200}[solver]
         self.max_iter = default_iter if max_iter is None else int(max_iter)
         self.env_horizon = env_horizon
         self.fallback = fallback
@@ -281,7 +309,11 @@ class PointingMPC:
         self._np = p.numel()
         nlp = {"x": wv, "p": p, "f": f, "g": g}
         self._cost = ca.Function("cost", [wv, p], [f])
-        self._nlp_solver = self._make_solver(nlp, r, wv, p)
+        if self.solver == "rti-qp":
+            self._nlp_solver = None
+            self._make_direct_rti(r, g, wv, p)
+        else:
+            self._nlp_solver = self._make_solver(nlp, r, wv, p)
         # g = [gap_0, gap_1, Ω_1, …, gap_{N-1}, Ω_{N-1}, Ω_N] (stage order, as hpipm wants)
         gap_rows = [np.zeros(nx)] + [np.concatenate([np.zeros(nx), np.ones(nw)])] * (N - 1) + [np.ones(nw)]
         is_speed = np.concatenate(gap_rows) > 0
@@ -300,8 +332,36 @@ class PointingMPC:
         x = xs * sx
         return (x[7:] / iw - ca.mtimes(axes.T, x[4:7])) / ca.DM(self._speed_max)
 
-    def _make_solver(self, nlp, r, wv, p):
+    def _hpipm_options(self) -> dict:
         N, nx, nu, nw = self.N, self.model.nx, self.model.nu, self.model.n_wheels
+        return {"N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0], "ng": [0] + [nw] * N,
+                "hpipm": {"mode": "speed", "iter_max": 50}}
+
+    def _make_direct_rti(self, r, g, wv, p) -> None:
+        """One Gauss-Newton QP per step without ``sqpmethod``: a single function returns the
+        QP data at the (shifted) guess ``w̄`` — ``H = 2 JᵣᵀJᵣ``, ``∇ = 2 Jᵣᵀ r``, ``A = ∂g/∂w``
+        and ``g(w̄)`` — and hpipm solves for the step ``Δw`` with
+        ``lbg − g ≤ A Δw ≤ ubg − g``, ``lbx − w̄ ≤ Δw ≤ ubx − w̄``; ``w = w̄ + Δw``. This is
+        exactly the first iteration of the ``"rti"`` setting (full step, same Hessian),
+        without its second derivative evaluation and its bookkeeping."""
+        from controllers._compile import compiled_function
+
+        Jr = ca.jacobian(r, wv)
+        H = 2.0 * ca.mtimes(Jr.T, Jr)
+        grad = 2.0 * ca.mtimes(Jr.T, r)
+        A = ca.jacobian(g, wv)
+        fn = ca.Function("leosim_mpc_qp_data", [wv, p], [H, ca.densify(grad), A, ca.densify(g)],
+                         ["w", "p"], ["H", "grad", "A", "g"])
+        self.compiled = False
+        if self.jit:
+            fn, self.compiled = compiled_function(fn)
+        self._qp_data = fn
+        self._qp = ca.conic("mpc_qp", "hpipm", {"h": H.sparsity(), "a": A.sparsity()},
+                            {**self._hpipm_options(), "error_on_fail": False})
+        self._qp_data_buf = _Buffers(fn)
+        self._h_sp, self._a_sp = H.sparsity(), A.sparsity()
+
+    def _make_solver(self, nlp, r, wv, p):
         jit = ({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
                if self.jit else {})
         if self.solver == "ipopt":
@@ -318,8 +378,7 @@ class PointingMPC:
                            ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
         qp_opts = {"error_on_fail": False}
         if self.qp_solver == "hpipm":
-            qp_opts.update({"N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0],
-                            "ng": [0] + [nw] * N, "hpipm": {"mode": "speed", "iter_max": 50}})
+            qp_opts.update(self._hpipm_options())
         elif self.qp_solver == "osqp":
             qp_opts.update({"osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7,
                                      "max_iter": 4000, "polish": True}, "warm_start_primal": True})
@@ -379,9 +438,12 @@ class PointingMPC:
         guess = self._initial_guess(xs0, shift)
         t0 = time.perf_counter()
         try:
-            sol = self._nlp_solver(x0=guess, p=p, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg)
-            st = self._nlp_solver.stats()
-            wsol = np.asarray(sol["x"], float).reshape(-1)
+            if self._nlp_solver is None:
+                wsol, st = self._direct_step(guess, p, lbx, ubx)
+            else:
+                sol = self._nlp_solver(x0=guess, p=p, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg)
+                st = self._nlp_solver.stats()
+                wsol = np.asarray(sol["x"], float).reshape(-1)
             status, iters = str(st.get("return_status", "")), int(st.get("iter_count", 0))
             ok = self._accept(st, wsol)
         except RuntimeError as exc:  # CasADi raises on NaN/Inf in its evaluations
@@ -396,6 +458,18 @@ class PointingMPC:
         U = np.clip(np.stack([wsol[i] for i in self._idx_u]), -self._u_bound, self._u_bound) * self._su
         self.plan_x, self.plan_u = X, U
         return U
+
+    def _direct_step(self, guess, p, lbx, ubx):
+        H, grad, A, g = self._qp_data_buf(guess, p)
+        # hpipm is called the ordinary way: through buffer() its iterates are not reset
+        # between calls and later solves go wrong
+        sol = self._qp(h=ca.DM(self._h_sp, H), g=grad, a=ca.DM(self._a_sp, A),
+                       lba=self._lbg - g, uba=self._ubg - g, lbx=lbx - guess, ubx=ubx - guess)
+        step = np.asarray(sol["x"]).ravel()
+        st = self._qp.stats()
+        status = str(st.get("return_status", ""))
+        return guess + step, {"success": bool(st.get("success", False)), "return_status": status,
+                              "iter_count": 1}
 
     def _initial_guess(self, xs0, shift=True):
         if self._guess is not None and not shift:
@@ -423,7 +497,7 @@ class PointingMPC:
         u = np.stack([wsol[i] for i in self._idx_u])
         if np.any(np.abs(u) > self._u_bound * (1.0 + 1e-3) + 1e-9):
             return False
-        if self.solver == "ipopt":
+        if self.solver in ("ipopt", "rti-qp"):
             return bool(st.get("success", False))
         status = str(st.get("return_status", ""))
         if st.get("success", False):

@@ -11,8 +11,10 @@ All on the 3-wheel variant of the default scenario (nadir pointing).
   the inputs within their boxes (1e-6 relative), with the limit active;
 - a forced failure (NaN environment over 30 s) never reaches the actuators: the shifted
   previous plan is used, then the PD fallback; ``fallback_count`` counts every such step;
-- closed loop, perfect knowledge, RTI with N = 20 at 1 s: ≤ 0.5° RMS after 100 s (measured
-  0.007°), dipole, wheel torque and wheel speed limits never exceeded, no fallback.
+- the hand-built QP step ("rti-qp") equals sqpmethod's RTI step (1e-9);
+- closed loop, perfect knowledge, RTI (both forms) with N = 20 at 1 s: ≤ 0.5° RMS after
+  100 s (measured 0.007°), dipole, wheel torque and wheel speed limits never exceeded, no
+  fallback.
 """
 
 import dataclasses
@@ -70,6 +72,23 @@ def test_sqp_and_rti_reach_the_ipopt_optimum():
         np.testing.assert_allclose(u[:3], u_ref[:3], atol=1e-2)
 
 
+def test_direct_rti_equals_sqpmethod_rti():
+    """The hand-built Gauss-Newton QP step ("rti-qp") is sqpmethod's first iteration
+    ("rti"): equal to 1e-9 of the bounds on the first call, and iterated on the same problem
+    it reaches the same optimum (1e-6)."""
+    model, x0, env, q_ref, w_ref = problem()
+    a = PointingMPC(Nadir(), horizon=N, solver="rti", model=model)
+    b = PointingMPC(Nadir(), horizon=N, solver="rti-qp", model=model)
+    ua, ub = a.solve(x0, env, q_ref, w_ref), b.solve(x0, env, q_ref, w_ref)
+    np.testing.assert_allclose(ub / b._su, ua / a._su, atol=1e-9)
+    np.testing.assert_allclose(b.plan_x, a.plan_x, atol=1e-9)
+    for _ in range(10):
+        ua = a.solve(x0, env, q_ref, w_ref, shift=False)
+        ub = b.solve(x0, env, q_ref, w_ref, shift=False)
+    np.testing.assert_allclose(ub / b._su, ua / a._su, atol=1e-6)
+    assert all(r.success for r in b.stats)
+
+
 def test_cost_is_sign_invariant():
     model, x0, env, q_ref, w_ref = problem()
     a = PointingMPC(Nadir(), horizon=N, solver="ipopt", model=model)
@@ -121,8 +140,9 @@ def test_forced_failure_falls_back():
     assert rms(pointing_error_deg(res)[100:]) < 0.5
 
 
-def test_closed_loop_nadir_rti():
-    mpc = PointingMPC(Nadir(), horizon=N, solver="rti")
+@pytest.mark.parametrize("solver", ["rti", "rti-qp"])
+def test_closed_loop_nadir_rti(solver):
+    mpc = PointingMPC(Nadir(), horizon=N, solver=solver)
     s, res = _closed_loop(mpc)
     err = pointing_error_deg(res)
     assert rms(err[100:]) <= 0.5
