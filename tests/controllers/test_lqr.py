@@ -102,3 +102,20 @@ def test_magnetic_lqr_floquet_stable():
     # gain consistency: K(b) = R⁻¹ Bᵀ P
     b = c.b_orbit[0]
     np.testing.assert_allclose(c.gain(b), np.linalg.solve(c.R, _magnetic_input_matrix(c._Jinv, b).T @ c.P))
+
+
+def test_wheel_lqr_points_in_the_truth_simulation():
+    """The LQR in the full simulator (3-wheel variant, perfect knowledge, all disturbances):
+    ≤ 0.5° RMS after 100 s of 300 s (measured 0.03°), within the wheel-torque and dipole
+    limits."""
+    from controllers.knowledge import DirectKnowledge
+    from simulation.flight_software import Mode, ModularFlightSoftware
+    from simulation.simulator import run
+    from tests.controllers.cases import pointing_error_deg, rms
+
+    s = nadir_case(300.0)
+    res = run(s, progress=False,
+              flight_software=ModularFlightSoftware([Mode("point", LQR(Nadir()), DirectKnowledge())]))
+    assert rms(pointing_error_deg(res)[100:]) <= 0.5
+    assert np.all(np.abs(res.wheel_torque_cmd) <= 1e-4 + 1e-15)
+    assert np.all(np.abs(res.dipole) <= 0.1 + 1e-12)
