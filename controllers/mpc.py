@@ -533,6 +533,8 @@ class PointingMPC:
         self.q_target = q_ref[0]
         h_w = wheel_momenta(omega, measurements.wheel_speed, ctx)
         x0 = np.concatenate([q, omega, h_w])
+        if self.stats and t - self.stats[-1].t > 1.5 * self.dt:
+            self._guess = None  # resumed after a pause (another mode was active): cold start
         U = self.solve(x0, env, q_ref, w_ref, t=t)
         if U is not None:
             self._plan_t = t
