@@ -136,7 +136,7 @@ def test_short_closed_loop_reduces_rate():
 def test_detumbles_within_three_orbits(omega_deg):
     """Default scenario (noisy magnetometer and gyro, PWM, time sharing, all disturbances):
     the rate stays below 0.5 °/s from some time within 3 orbits to the end (measured:
-    about 2600 s for 10 °/s about all three axes, one orbit = 5790 s)."""
+    1123 s, 2828 s, 1556 s about x, y, z and 2652 s about all three; one orbit = 5790 s)."""
     res = _detumble(omega_deg)
     det = res.summary["detumble_time_s"]
     assert det is not None and det < 3 * 5790.0
