@@ -93,6 +93,10 @@ class _Buffers:
         self._trigger()
         return self.out
 
+    def stats(self) -> dict:
+        """Statistics of the last buffered call (solver status for a QP solver)."""
+        return self._buf.stats()
+
 
 @dataclass(frozen=True)
 class MPCWeights:
@@ -359,7 +363,7 @@ class PointingMPC:
         self._qp = ca.conic("mpc_qp", "hpipm", {"h": H.sparsity(), "a": A.sparsity()},
                             {**self._hpipm_options(), "error_on_fail": False})
         self._qp_data_buf = _Buffers(fn)
-        self._h_sp, self._a_sp = H.sparsity(), A.sparsity()
+        self._zero_x, self._zero_g = np.zeros(wv.numel()), np.zeros(g.numel())
 
     def _make_solver(self, nlp, r, wv, p):
         jit = ({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
@@ -461,12 +465,13 @@ class PointingMPC:
 
     def _direct_step(self, guess, p, lbx, ubx):
         H, grad, A, g = self._qp_data_buf(guess, p)
-        # hpipm is called the ordinary way: through buffer() its iterates are not reset
-        # between calls and later solves go wrong
-        sol = self._qp(h=ca.DM(self._h_sp, H), g=grad, a=ca.DM(self._a_sp, A),
-                       lba=self._lbg - g, uba=self._ubg - g, lbx=lbx - guess, ubx=ubx - guess)
-        step = np.asarray(sol["x"]).ravel()
-        st = self._qp.stats()
+        # hpipm through a *fresh* buffer each call (no DM conversions): a buffer re-used
+        # across calls keeps hpipm state and gives wrong steps from the second call on
+        qb = _Buffers(self._qp)
+        qb(H, grad, A, self._lbg - g, self._ubg - g, lbx - guess, ubx - guess,
+           self._zero_x, self._zero_x, self._zero_g)
+        step = qb.out[0].copy()
+        st = qb.stats()
         status = str(st.get("return_status", ""))
         return guess + step, {"success": bool(st.get("success", False)), "return_status": status,
                               "iter_count": 1}
