@@ -455,6 +455,7 @@ class PointingMPC:
         elapsed = time.perf_counter() - t0
         self.stats.append(SolveRecord(float(t), elapsed, iters, status, ok))
         if not ok:
+            self._guess = None  # the next solve starts cold instead of from a suspect iterate
             return None
         self._guess = wsol
         X = np.stack([wsol[i] for i in self._idx_x]) * self._sx
@@ -465,6 +466,9 @@ class PointingMPC:
 
     def _direct_step(self, guess, p, lbx, ubx):
         H, grad, A, g = self._qp_data_buf(guess, p)
+        if not (np.all(np.isfinite(H)) and np.all(np.isfinite(grad)) and np.all(np.isfinite(A))
+                and np.all(np.isfinite(g))):
+            return guess, {"success": False, "return_status": "non-finite QP data", "iter_count": 0}
         # hpipm through a *fresh* buffer each call (no DM conversions): a buffer re-used
         # across calls keeps hpipm state and gives wrong steps from the second call on
         qb = _Buffers(self._qp)

@@ -9,8 +9,9 @@ All on the 3-wheel variant of the default scenario (nadir pointing).
 - the cost is sign-invariant: q_ref and −q_ref give the same plan (1e-8);
 - with a wheel-speed limit low enough to bind, the plan keeps every wheel within it and
   the inputs within their boxes (1e-6 relative), with the limit active;
-- a forced failure (NaN environment over 30 s) never reaches the actuators: the shifted
-  previous plan is used, then the PD fallback; ``fallback_count`` counts every such step;
+- a forced failure (NaN environment over 30 s, both RTI forms) never reaches the actuators:
+  the shifted previous plan is used, then the PD fallback; ``fallback_count`` counts every
+  such step, and the first solve after the window succeeds (cold start);
 - the hand-built QP step ("rti-qp") equals sqpmethod's RTI step (1e-9);
 - closed loop, perfect knowledge, RTI (both forms) with N = 20 at 1 s: ≤ 0.5° RMS after
   100 s (measured 0.007°), dipole, wheel torque and wheel speed limits never exceeded, no
@@ -119,7 +120,8 @@ def _closed_loop(mpc, duration=300.0):
     return s, run(s, progress=False, flight_software=fsw)
 
 
-def test_forced_failure_falls_back():
+@pytest.mark.parametrize("solver", ["rti", "rti-qp"])
+def test_forced_failure_falls_back(solver):
     onboard = OnboardEnvironment()
     ctx = {}
 
@@ -130,7 +132,7 @@ def test_forced_failure_falls_back():
         env = onboard.predict(t, meas.reference, offsets)[0]
         return env * np.nan if 50.0 <= t < 80.0 else env
 
-    mpc = PointingMPC(Nadir(), horizon=N, solver="rti", env_horizon=env_horizon)
+    mpc = PointingMPC(Nadir(), horizon=N, solver=solver, env_horizon=env_horizon)
     s, res = _closed_loop(mpc, 150.0)
     failed = [r for r in mpc.stats if not r.success]
     assert len(failed) == 30 and mpc.fallback_count == 30
