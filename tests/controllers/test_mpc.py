@@ -6,6 +6,7 @@ All on the 3-wheel variant of the default scenario (nadir pointing).
   (the KKT point does not depend on the Hessian approximation): cost to 1e-6, first wheel
   torques to 1e-3 of their bound, first dipole to 1e-2 of its bound (measured 6e-3: the
   cost is nearly flat in the dipole);
+- sqpmethod with hpipm, osqp or qrqp reaches IPOPT's optimal cost (1e-6);
 - the cost is sign-invariant: q_ref and −q_ref give the same plan (1e-8);
 - with a wheel-speed limit low enough to bind, the plan keeps every wheel within it and
   the inputs within their boxes (1e-6 relative), with the limit active;
@@ -71,6 +72,18 @@ def test_sqp_and_rti_reach_the_ipopt_optimum():
         np.testing.assert_allclose(u[3:], u_ref[3:], atol=1e-3)  # wheel torques
         # the dipole barely changes the cost (flat direction): equal to 1 % of its bound
         np.testing.assert_allclose(u[:3], u_ref[:3], atol=1e-2)
+
+
+@pytest.mark.parametrize("qp_solver", ["hpipm", "osqp", "qrqp"])
+def test_sqp_with_each_qp_solver_reaches_the_ipopt_cost(qp_solver):
+    """sqpmethod with each QP solver of this CasADi build: IPOPT's optimal cost to 1e-6."""
+    model, x0, env, q_ref, w_ref = problem()
+    p = np.concatenate([x0, env.ravel(), q_ref.ravel(), w_ref.ravel(), np.zeros(3)])
+    ref = PointingMPC(Nadir(), horizon=N, solver="ipopt", model=model)
+    ref.solve(x0, env, q_ref, w_ref)
+    m = PointingMPC(Nadir(), horizon=N, solver="sqp", qp_solver=qp_solver, model=model)
+    assert m.solve(x0, env, q_ref, w_ref) is not None and m.stats[-1].status == "Solve_Succeeded"
+    assert float(m._cost(m._guess, p)) == pytest.approx(float(ref._cost(ref._guess, p)), rel=1e-6)
 
 
 def test_direct_rti_equals_sqpmethod_rti():
