@@ -261,6 +261,12 @@ class MagneticLQR:
     weights giving poles near or above the orbit rate (e.g. ``max_angle`` = 5°,
     ``max_rate`` = 0.05 °/s) are *unstable* on the periodic system although the averaged
     system is stable (tests/controllers/test_lqr.py shows both).
+
+    Limitation (measured, not solved): the margin is thin and orbit-dependent. Redesigned
+    along the default scenario's orbit (RAAN 275°) the largest Floquet multiplier of the
+    same weights is 1.06 per orbit, and in the nonlinear model with saturated dipoles a
+    14° initial error grows beyond 100° within three orbits for every weight tried. Treat
+    this class as the design tool of Psiaki's method, not as a validated controller.
     """
 
     def __init__(self, target: Target, max_angle: float = 1.0, max_rate: float = 1e-4,
@@ -274,39 +280,52 @@ class MagneticLQR:
         self.q_target = None
 
     def setup(self, context) -> None:
-        """Average ``B R⁻¹ Bᵀ`` over one orbit and solve the Riccati equation."""
+        """Nominal design: average ``B R⁻¹ Bᵀ`` over one circular orbit of the context's mean
+        motion and inclination (RAAN 0) and solve the Riccati equation; the first command
+        with an on-board orbit state redoes it along that orbit (see :meth:`design`)."""
         from environment.constants import MU_EARTH
-        from environment.magnetic import IGRF
         from environment.orbit import KeplerPropagator
-        from symbolic.quaternion import rotate_inv
 
         self.context = context
         self.target.setup(context)
         sc = context.spacecraft.to_spacecraft()
-        model = SpacecraftModel(sc, disturbances=("gravity_gradient",))
+        self._model = SpacecraftModel(sc, disturbances=("gravity_gradient",))
+        self._Jinv = np.linalg.inv(sc.body_inertia)
         n = context.orbit_rate
         if self.reference_rate is None:
             self.reference_rate = np.array([0.0, -n, 0.0]) if isinstance(self.target, Nadir) else np.zeros(3)
+        self.duty = torquer_duty(context)
+        self.max_dipole = np.asarray(context.max_dipole, float)
+        self.R = np.diag(1.0 / (self.duty * self.max_dipole) ** 2)
         a = (MU_EARTH / n**2) ** (1.0 / 3.0)
         prop = KeplerPropagator.from_elements(a, 0.0, context.inclination, 0.0, 0.0, nu=0.0,
                                               epoch=context.epoch)
-        tt = np.linspace(0.0, 2 * math.pi / n, self.samples, endpoint=False)
-        r, v = prop.propagate(tt)
+        r, v = prop.propagate(np.zeros(1))
+        self.design(0.0, r[0], v[0])
+        self._on_orbit = False
+
+    def design(self, t: float, r, v) -> None:
+        """Average over one Kepler orbit from the state ``r, v`` (m, m/s, GCRF) at ``t`` (s),
+        with the on-board IGRF (degree 8) in the LVLH axes, and solve the Riccati equation
+        (sets ``P``, ``A``, ``b_orbit``, ``t_orbit``)."""
+        from environment.magnetic import IGRF
+        from environment.orbit import KeplerPropagator
+        from symbolic.quaternion import rotate_inv
+
+        ctx = self.context
+        tt = np.linspace(0.0, 2 * math.pi / ctx.orbit_rate, self.samples, endpoint=False)
+        r, v = KeplerPropagator(r, v, ctx.epoch.shifted(t)).propagate(tt)
         q_lvlh = Nadir().attitude(tt, r, v)
-        b_b = np.asarray(rotate_inv(q_lvlh, IGRF(8).field_gcrf(r, context.epoch.jd_utc(tt))), float)
-        self.duty = torquer_duty(context)
-        self.max_dipole = np.asarray(context.max_dipole, float)
-        m_eff = self.duty * self.max_dipole
-        self.R = np.diag(1.0 / m_eff**2)
+        b_b = np.asarray(rotate_inv(q_lvlh, IGRF(8).field_gcrf(r, ctx.epoch.jd_utc(t + tt))), float)
         Q = np.diag([1 / self.max_angle**2] * 3 + [1 / self.max_rate**2] * 3)
-        x_ref = np.concatenate([q_lvlh[0], self.reference_rate, np.zeros(model.n_wheels)])
+        x_ref = np.concatenate([q_lvlh[0], self.reference_rate, np.zeros(self._model.n_wheels)])
         env_ref = np.zeros(N_ENV)
         env_ref[ENV_SLOTS["r"]], env_ref[ENV_SLOTS["v"]] = r[0], v[0]
         env_ref[ENV_SLOTS["s"]], env_ref[ENV_SLOTS["sun_distance_au"]] = (1.0, 0.0, 0.0), 1.0
-        self.P, self.A = magnetic_lqr_riccati(model, b_b, self.reference_rate, Q, self.R, x_ref, env_ref)
-        self._Jinv = np.linalg.inv(sc.body_inertia)
+        self.P, self.A = magnetic_lqr_riccati(self._model, b_b, self.reference_rate, Q, self.R, x_ref,
+                                              env_ref)
         self.b_orbit = b_b
-        self.t_orbit = tt
+        self.t_orbit = t + tt
 
     def gain(self, b_body) -> np.ndarray:
         """``K(b) = R⁻¹ B(b)ᵀ P`` (3×6) for the field ``b_body`` (T, body)."""
@@ -320,6 +339,9 @@ class MagneticLQR:
         mag = measurements.magnetometer
         if q is None or omega is None or mag is None or not mag.valid:
             return zero_commands(self.context)
+        if not self._on_orbit and measurements.reference is not None:
+            self.design(t, measurements.reference.r_gcrf, measurements.reference.v_gcrf)
+            self._on_orbit = True
         q_ref, w_ref = self.target.from_measurements(t, measurements)
         self.q_target = q_ref
         dx = _attitude_error_state(q, omega, q_ref, w_ref)
