@@ -266,7 +266,11 @@ class MagneticLQR:
     along the default scenario's orbit (RAAN 275°) the largest Floquet multiplier of the
     same weights is 1.06 per orbit, and in the nonlinear model with saturated dipoles a
     14° initial error grows beyond 100° within three orbits for every weight tried. Treat
-    this class as the design tool of Psiaki's method, not as a validated controller.
+    this class as the design tool of Psiaki's method, not as a validated controller. The
+    cause is physical: this inertia is pitch-unstable in nadir pointing (gravity gradient,
+    divergence rate 0.6 n), so the loop must be faster than 0.6 n while the averaging
+    needs it slower than the orbital variation of the field (~2 n): the window is too
+    narrow for magnetorquers alone (the AAUSAT-II design adds a pitch momentum wheel).
     """
 
     def __init__(self, target: Target, max_angle: float = 1.0, max_rate: float = 1e-4,

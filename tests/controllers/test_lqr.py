@@ -10,12 +10,15 @@ nonlinear model.
   the initial error over 120 s (measured 0.3 %);
 - magnetic-only periodic LQR (Psiaki 2001): the Floquet multipliers of the periodic closed
   loop over one orbit lie inside the unit circle (measured 0.92) with the default slow
-  design, and a fast design that violates the asymptotic condition is unstable.
+  design on the nominal orbit, and a fast design that violates the asymptotic condition is
+  unstable; the open-loop pitch divergence rate equals the analytic gravity-gradient value
+  n √(3 (J_z − J_x)/J_y) to 1 %.
 """
 
 import math
 
 import numpy as np
+import pytest
 import scipy.linalg
 
 from controllers import LQR, MagneticLQR, Nadir
@@ -93,8 +96,12 @@ def test_magnetic_lqr_floquet_stable():
     c = MagneticLQR(Nadir())
     c.setup(ctx)
     assert _floquet(c, period) < 0.95  # measured 0.92
-    # open loop: nadir pointing of this inertia is pitch-unstable under gravity gradient
-    assert np.max(np.linalg.eigvals(c.A).real) > 0
+    # open loop: nadir pointing of this inertia is pitch-unstable under gravity gradient, at
+    # the classical rate n √(3 (J_z − J_x)/J_y) (Wie 2008, sec. 6.3) — an independent check
+    # of the A of the model's linearisation (1 %: the rotor inertias, the orbit eccentricity)
+    J = np.diag(s.spacecraft.inertia)
+    lam = ctx.orbit_rate * math.sqrt(3 * (J[2] - J[0]) / J[1])
+    assert np.max(np.linalg.eigvals(c.A).real) == pytest.approx(lam, rel=1e-2)
     # a fast design violates the asymptotic (slow-loop) condition and is unstable in truth
     fast = MagneticLQR(Nadir(), max_angle=math.radians(5.0), max_rate=math.radians(0.05))
     fast.setup(ctx)
