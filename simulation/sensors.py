@@ -20,7 +20,7 @@ References
    attitude estimators", *J. Guidance and Control* 1(4), 1978, pp. 282-284 (gyro model with
    angle and rate random walk).
 .. [2] J. L. Crassidis, J. L. Junkins, *Optimal Estimation of Dynamic Systems*, 2nd ed., CRC
-   Press, 2012, sec. 7.2.4 (discrete-time simulation of that gyro model).
+   Press, 2012, ch. 7 (attitude estimation: the gyro model and its discrete-time simulation).
 .. [3] IEEE Std 952-1997, *IEEE Standard Specification Format Guide and Test Procedure for
    Single-Axis Interferometric Fiber Optic Gyros*, annex C (Allan variance of ARW and RRW).
 .. [4] F. L. Markley, J. L. Crassidis, *Fundamentals of Spacecraft Attitude Determination and
@@ -78,18 +78,11 @@ class Reading:
 
 
 def misalignment_matrix(angles) -> np.ndarray:
-    """Rotation matrix (sensor axes → body axes) of a small misalignment rotation vector (rad).
+    """Rotation matrix (sensor axes → body axes) of a small misalignment rotation vector (rad),
+    ``exp`` of the rotation vector (Markley & Crassidis 2014, ch. 2) via :mod:`symbolic.quaternion`."""
+    from symbolic.quaternion import qexp, to_matrix
 
-    Rodrigues' formula ``R = I + sin θ K + (1 − cos θ) K²`` of the rotation vector ``angles``
-    (Markley & Crassidis 2014, eq. 2.109).
-    """
-    a = np.asarray(angles, dtype=float)
-    theta = float(np.linalg.norm(a))
-    if theta == 0.0:
-        return np.eye(3)
-    k = a / theta
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(theta) * kx + (1.0 - math.cos(theta)) * kx @ kx
+    return np.asarray(to_matrix(qexp(np.asarray(angles, dtype=float))), dtype=float)
 
 
 def quantise(x: np.ndarray, step: float) -> np.ndarray:
@@ -126,7 +119,7 @@ class _RowStream:
         return out[0] if n is None else out
 
 
-def _NormalStream(rng: np.random.Generator, width: int) -> _RowStream:
+def _normal_stream(rng: np.random.Generator, width: int) -> _RowStream:
     """Standard normal draws, ``width`` per row."""
     return _RowStream(lambda n: rng.standard_normal((n, width)))
 
@@ -192,7 +185,7 @@ class Gyro:
 
     Between samples ``Δt = 1/rate`` apart, the bias follows ``β_{k+1} = β_k + σ_u √Δt w_u``
     and the output holds the mean bias ``(β_k + β_{k+1})/2`` plus white noise of standard
-    deviation ``√(σ_v²/Δt + σ_u² Δt/12)`` (Crassidis & Junkins [2]_, eq. 7.29 ff.). So the
+    deviation ``√(σ_v²/Δt + σ_u² Δt/12)`` (Crassidis & Junkins [2]_, ch. 7). So the
     Allan variance of the output is ``σ_v²/τ`` (ARW) at short and ``σ_u² τ/3`` (RRW) at long
     cluster times ``τ`` [3]_.
     """
@@ -292,7 +285,7 @@ class MagnetometerConfig:
 
 
 class Magnetometer:
-    """``b̃ = sat(Q(M b + bias + c·m + σ w))``, body frame, tesla (Markley & Crassidis [4]_, sec. 4.2)."""
+    """``b̃ = sat(Q(M b + bias + c·m + σ w))``, body frame, tesla (Markley & Crassidis [4]_, ch. 4)."""
 
     def __init__(self, config: MagnetometerConfig, rng: np.random.Generator):
         _check_rate(config.rate, "magnetometer")
@@ -356,7 +349,7 @@ class CoarseSunSensors:
     ``ν`` is the illumination fraction (0 in umbra: only albedo and noise remain), ``d`` the
     Sun distance, ``Φ`` the solar flux at 1 AU and ``E_alb,j`` the albedo irradiance (W/m²)
     on photodiode ``j``. Outputs are clipped at zero (a photodiode cannot source current).
-    Markley & Crassidis [4]_, sec. 4.3.
+    Markley & Crassidis [4]_, ch. 4.
     """
 
     def __init__(self, config: CoarseSunSensorConfig, rng: np.random.Generator):
@@ -450,13 +443,13 @@ class FineSunSensor:
     """Two angles ``α = atan2(s_x, s_z)``, ``β = atan2(s_y, s_z)`` of the Sun in sensor axes, plus noise.
 
     Valid only when the Sun is within ``fov`` of the boresight and ``ν ≥ min_illumination``
-    (Markley & Crassidis [4]_, sec. 4.3).
+    (Markley & Crassidis [4]_, ch. 4).
     """
 
     def __init__(self, config: FineSunSensorConfig, rng: np.random.Generator):
         _check_rate(config.rate, "fine_sun_sensor")
         self.config = config
-        self._noise = _NormalStream(rng, 2)
+        self._noise = _normal_stream(rng, 2)
         self.period = 1.0 / config.rate
         self.frame = _sensor_frame(config.boresight, config.x_axis)
         self._cos_fov = math.cos(config.fov)
@@ -505,13 +498,13 @@ class StarTracker:
 
     Blinded (invalid) when the boresight lies within the Sun or Moon exclusion angle of
     those bodies, or within the Earth exclusion angle of the Earth's limb (Markley &
-    Crassidis [4]_, sec. 4.4).
+    Crassidis [4]_, ch. 4).
     """
 
     def __init__(self, config: StarTrackerConfig, rng: np.random.Generator):
         _check_rate(config.rate, "star_tracker")
         self.config = config
-        self._noise = _NormalStream(rng, 3)
+        self._noise = _normal_stream(rng, 3)
         self.period = 1.0 / config.rate
         self.frame = _sensor_frame(config.boresight, config.x_axis)
         self._sigma = np.array([config.noise_cross, config.noise_cross, config.noise_about])
@@ -573,7 +566,7 @@ class GPS:
     def __init__(self, config: GPSConfig, rng: np.random.Generator):
         _check_rate(config.rate, "gps")
         self.config = config
-        self._noise = _NormalStream(rng, 6)
+        self._noise = _normal_stream(rng, 6)
         self.period = 1.0 / config.rate
         self._sigma = np.array([config.position_noise] * 3 + [config.velocity_noise] * 3)
 

@@ -32,6 +32,7 @@ import warnings
 import casadi as ca
 import numpy as np
 
+from environment import frames
 from environment.sample import albedo_sources, environment_sample
 from simulation.actuators import Magnetorquers, Wheels
 from simulation.flight_software import FSWContext, Measurements, Reference
@@ -158,6 +159,16 @@ def _generators(seed: int) -> dict[str, np.random.Generator]:
     return gens
 
 
+def _check_grid(scn: Scenario) -> None:
+    """The time steps must nest: dt | env_step | fsw_period | log_period (whole multiples)."""
+    for big, small, what in ((scn.env_step, scn.dt, "env_step / dt"),
+                             (scn.fsw_period, scn.env_step, "fsw_period / env_step"),
+                             (scn.log_period, scn.fsw_period, "log_period / fsw_period")):
+        ratio = big / small
+        if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * ratio):
+            raise ValueError(f"scenario time steps: {what} = {ratio:g} must be a whole number")
+
+
 def _check_commands(cmd, nw: int, t: float) -> None:
     """Reject commands of the wrong shape or with NaN, naming the field and the time."""
     d, w = getattr(cmd, "dipole", None), getattr(cmd, "wheel_torque", None)
@@ -189,7 +200,10 @@ class _Chunk:
         self.env = env
         self.E = np.ascontiguousarray(env.as_vector())
         k = np.arange(0, n * nsub + 1, nsub)
-        self.b_ref = onboard_igrf.field_gcrf(env.r[k], env.jd_utc[k])
+        jd_k = env.jd_utc[k]
+        rot = frames.gcrf_to_itrf(jd_k)  # shared by the on-board field and the albedo
+        b_itrf = onboard_igrf.field_itrf(np.einsum("nij,nj->ni", rot, env.r[k]), jd_k)
+        self.b_ref = np.einsum("nji,nj->ni", rot, b_itrf)
         self.albedo = None
         if with_albedo:
             t0, t1 = i0 * period, (i0 + n) * period
@@ -198,7 +212,17 @@ class _Chunk:
             if ta.size == 0 or ta[0] > t0 + 1e-9:  # the chunk start needs a source set too
                 ta = np.concatenate([[t0], ta])
             idx = np.round((ta - t_grid[0]) / dt).astype(int)
-            self.albedo = albedo_sources(ta, env.r[idx], env.r_sun[idx], env.jd_utc[idx], scn.environment)
+            fsw_idx = np.round((ta - t_grid[0]) / period).astype(int)
+            on_fsw = np.all(np.abs(ta - t_grid[0] - fsw_idx * period) < 1e-9)
+            self.albedo = albedo_sources(ta, env.r[idx], env.r_sun[idx], env.jd_utc[idx], scn.environment,
+                                         gcrf_to_itrf=rot[fsw_idx] if on_fsw else None)
+            # the nearest source set of each flight-software instant of the chunk
+            t_fsw = t_grid[k]
+            if len(ta) == 1:
+                self.albedo_k = np.zeros(len(k), dtype=int)
+            else:
+                hi = np.clip(np.searchsorted(ta, t_fsw), 1, len(ta) - 1)
+                self.albedo_k = np.where(ta[hi] - t_fsw < t_fsw - ta[hi - 1], hi, hi - 1)
             self.albedo_t = ta
 
 
@@ -228,6 +252,7 @@ def run(scenario: Scenario, progress: bool = True, flight_software=None, compile
 
     wall0 = time.perf_counter()
     scn = scenario
+    _check_grid(scn)
     sc_cfg = scn.spacecraft
     spacecraft = sc_cfg.to_spacecraft()
     model = SpacecraftModel(spacecraft, disturbances=scn.disturbances)
@@ -323,8 +348,7 @@ def run(scenario: Scenario, progress: bool = True, flight_software=None, compile
                 elif name == "sun_sensors":
                     alb = None
                     if with_albedo:
-                        ka = int(round((t - ch.albedo_t[0]) / scn.albedo_step))
-                        alb = ch.albedo.on_normals(ka, s.normals @ rot.T)
+                        alb = ch.albedo.on_normals(ch.albedo_k[j], s.normals @ rot.T)
                     rd = s.measure(t, s_b, env.nu[k], env.sun_distance[k], alb)
                 elif name == "fine_sun_sensor":
                     rd = s.measure(t, s_b, env.nu[k])
