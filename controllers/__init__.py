@@ -5,7 +5,7 @@ Every controller plugs into :class:`simulation.flight_software.ModularFlightSoft
 flight-software step; pointing controllers expose ``q_target``.
 """
 
-from controllers.bdot import BDot, bdot_dipole, cross_product_dipole
+from controllers.bdot import BDot, bdot_dipole, bdot_gain, cross_product_dipole
 from controllers.horizon import OnboardEnvironment
 from controllers.knowledge import DirectKnowledge
 from controllers.lqr import LQR, MagneticLQR
@@ -14,6 +14,6 @@ from controllers.mpc import MPCWeights, PointingMPC, SolveRecord
 from controllers.pd import PD, pd_gains
 from controllers.targets import GroundTarget, Inertial, Nadir, SunPointing, Target
 
-__all__ = ["BDot", "bdot_dipole", "cross_product_dipole", "PD", "pd_gains", "LQR", "MagneticLQR",
+__all__ = ["BDot", "bdot_dipole", "bdot_gain", "cross_product_dipole", "PD", "pd_gains", "LQR", "MagneticLQR",
            "PointingMPC", "MPCWeights", "SolveRecord", "Target", "Nadir", "SunPointing", "Inertial",
            "GroundTarget", "DetumbleAndPoint", "rate_above", "DirectKnowledge", "OnboardEnvironment"]

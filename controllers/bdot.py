@@ -13,7 +13,7 @@ to the field, damped at the gain ``k``, N·m·s) when the field is inertially fi
 
 Gain: Avanzini & Giulietti's ``k = 2 n (1 + sin ξ) J_min`` [2]_ (orbit rate ``n``, orbit
 inclination to the geomagnetic equator ``ξ`` ≈ orbit inclination, smallest principal
-inertia), :func:`simulation.flight_software.bdot_gain`.
+inertia), :func:`bdot_gain`.
 
 Filter: ``ḃ_f ← ḃ_f + α (ḃ − ḃ_f)``, ``α = 1 − exp(−2π f_c Δt)``, a first-order low pass
 with cut-off ``f_c`` (default 0.1 Hz). At the 1 Hz magnetometer of the default scenario it
@@ -43,9 +43,21 @@ import math
 import numpy as np
 
 from controllers._common import knowledge, scale_dipole, torquer_duty, zero_commands
-from simulation.flight_software import Commands, bdot_gain
+from simulation.flight_software import Commands
 
-__all__ = ["BDot", "bdot_dipole", "cross_product_dipole"]
+__all__ = ["BDot", "bdot_dipole", "bdot_gain", "cross_product_dipole"]
+
+
+def bdot_gain(orbit_rate: float, inclination: float, j_min: float) -> float:
+    """Avanzini & Giulietti's detumbling gain ``k = 2 n (1 + sin ξ) J_min`` (N·m·s).
+
+    ``n`` the mean motion (rad/s), ``ξ`` the orbit's inclination to the geomagnetic equator
+    (here the orbit inclination, rad; the dipole tilt of ~10° is neglected), ``J_min`` the
+    smallest principal moment of inertia (kg·m²) [2]_.
+    """
+    if not orbit_rate > 0 or not j_min > 0:
+        raise ValueError(f"bdot_gain: orbit_rate and j_min must be positive, got {orbit_rate}, {j_min}")
+    return 2.0 * orbit_rate * (1.0 + abs(math.sin(inclination))) * j_min
 
 
 def bdot_dipole(b_dot, b, gain: float, normalize: bool = True) -> np.ndarray:

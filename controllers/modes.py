@@ -2,9 +2,10 @@
 
 Two modes of :class:`simulation.flight_software.ModularFlightSoftware`:
 
-- ``"detumble"``: :class:`controllers.bdot.BDot` (no estimator needed); leaves for
-  ``"point"`` once the rate (gyro, or the estimate if the mode has an estimator) has stayed
-  below ``enter_rate`` for ``hold`` seconds (:func:`simulation.flight_software.rate_below`);
+- ``"detumble"``: :class:`controllers.bdot.BDot` (which needs no estimate; the estimator
+  runs all the same, to have converged when pointing starts); leaves for ``"point"`` once
+  the rate (the estimate, else the gyro) has stayed below ``enter_rate`` for ``hold``
+  seconds (:func:`simulation.flight_software.rate_below`);
 - ``"point"``: a pointing controller with an estimator; falls back to ``"detumble"`` once
   the estimated rate has stayed above ``exit_rate`` (> ``enter_rate``: the hysteresis band
   keeps the logic from chattering at the threshold) for ``hold`` seconds.
@@ -83,7 +84,7 @@ class DetumbleAndPoint(ModularFlightSoftware):
     Attributes
     ----------
     transitions : list of (float, str)
-        ``(t, new mode)`` of every switch.
+        ``(t, new mode)`` of every switch (see ``ModularFlightSoftware``).
     """
 
     def __init__(self, pointing="pd", target="nadir", estimator=None, enter_rate: float = math.radians(0.5),
@@ -112,16 +113,10 @@ class DetumbleAndPoint(ModularFlightSoftware):
             pointing = kinds[pointing](target, **(pointing_options or {}))
         self.pointing = pointing
         self.estimator = _build(estimator, DirectKnowledge)
-        self.transitions: list[tuple[float, str]] = []
+        # the estimator runs in both modes, so it has converged when pointing starts and the
+        # switch to pointing is decided on the estimated rate
         modes = [
-            Mode("detumble", BDot(**(bdot or {})), None, rate_below(enter_rate, hold, "point")),
+            Mode("detumble", BDot(**(bdot or {})), self.estimator, rate_below(enter_rate, hold, "point")),
             Mode("point", pointing, self.estimator, rate_above(exit_rate, hold, "detumble")),
         ]
         super().__init__(modes, initial="detumble")
-
-    def step(self, t, measurements):
-        before = self.mode
-        commands = super().step(t, measurements)
-        if self.mode != before:
-            self.transitions.append((float(t), self.mode))
-        return commands

@@ -120,6 +120,14 @@ class AttitudeEstimator:
         self.record = record
         self.history: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
         self.filter = None
+        self.started_at: float | None = None
+
+    def summary(self) -> dict:
+        """For summary.json: the filter, when it started, and its innovation-gate counts."""
+        gate = getattr(self.filter, "gate", None)
+        return {"filter": self.kind, "started_at_s": self.started_at,
+                "gate_rejected": dict(gate.rejected) if gate else {},
+                "gate_forced": dict(gate.forced) if gate else {}}
 
     # --- configuration ------------------------------------------------------------------
     def setup(self, context) -> None:
@@ -201,6 +209,7 @@ class AttitudeEstimator:
             if self.estimate_mag_bias:
                 kwargs["P0"] = np.diag([self.sig0**2] * 3 + [self.bsig0**2] * 3 + [(1e-6) ** 2] * 3)
         self.filter = cls(q0, self.gyro_noise, **kwargs)
+        self.started_at = float(t)
         return True
 
     def update(self, t: float, meas: Measurements) -> Estimate | None:

@@ -1,4 +1,4 @@
-"""The flight-software plug-in interface, and the flight software leosim ships.
+"""The flight-software plug-in interface and the modular mode composition.
 
 The simulator calls, once before the run, ``fsw.setup(context)`` with a
 :class:`FSWContext`, then at every flight-software instant ``t`` (s since the epoch)::
@@ -14,19 +14,12 @@ an *estimator* has ``setup(context)`` and ``update(t, measurements) -> Estimate`
 *controller* has ``setup(context)`` and ``command(t, measurements, estimate) -> Commands``
 (``estimate`` is None in a mode without an estimator) and may expose ``q_target``; a
 :class:`Mode` pairs them with a transition rule. Integrated designs subclass
-:class:`FlightSoftware` directly.
-
-References
-----------
-.. [1] A. Stickler, K. T. Alfriend, "Elementary magnetic attitude control system",
-   *J. Spacecraft and Rockets* 13(5), 1976, pp. 282-287 (the B-dot law).
-.. [2] G. Avanzini, F. Giulietti, "Magnetic detumbling of a rigid spacecraft", *J. Guidance,
-   Control, and Dynamics* 35(4), 2012, pp. 1326-1334 (the gain ``k = 2 n (1 + sin ξ) J_min``).
+:class:`FlightSoftware` directly. The flight software leosim ships by name is in
+:mod:`simulation.adcs`.
 """
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -47,9 +40,6 @@ __all__ = [
     "Mode",
     "ModularFlightSoftware",
     "rate_below",
-    "BDot",
-    "bdot_gain",
-    "FLIGHT_SOFTWARE",
 ]
 
 
@@ -213,68 +203,6 @@ class NoFlightSoftware(FlightSoftware):
         return Telemetry(mode="off")
 
 
-def bdot_gain(orbit_rate: float, inclination: float, j_min: float) -> float:
-    """Avanzini & Giulietti's detumbling gain ``k = 2 n (1 + sin ξ) J_min`` (N·m·s).
-
-    ``n`` the mean motion (rad/s), ``ξ`` the orbit's inclination to the geomagnetic equator
-    (here the orbit inclination, rad; the dipole tilt of ~10° is neglected), ``J_min`` the
-    smallest principal moment of inertia (kg·m²) [2]_.
-    """
-    if not orbit_rate > 0 or not j_min > 0:
-        raise ValueError(f"bdot_gain: orbit_rate and j_min must be positive, got {orbit_rate}, {j_min}")
-    return 2.0 * orbit_rate * (1.0 + abs(math.sin(inclination))) * j_min
-
-
-class BDot(FlightSoftware):
-    """B-dot detumbling on the measured field: ``m = −(k/‖b‖²) ḃ``, saturated by the torquers.
-
-    ``ḃ`` is the backward difference of the last two valid magnetometer readings (body
-    frame), so no gyro is needed; with ``ḃ_body ≈ b × ω`` the torque is ``−k ω⊥``, the rate
-    damping of Avanzini & Giulietti [2]_ (B-dot: Stickler & Alfriend [1]_).
-
-    Parameters
-    ----------
-    gain : float or None
-        ``k`` in N·m·s; None takes :func:`bdot_gain` from the context.
-    detumbled_rate : float
-        Rate (rad/s, magnitude of the measured gyro rate, or of ``‖ḃ‖/‖b‖`` without a gyro)
-        below which the reported mode becomes "detumbled" (commands continue).
-    """
-
-    def __init__(self, gain: float | None = None, detumbled_rate: float = math.radians(0.5)):
-        if gain is not None and not gain > 0:
-            raise ValueError(f"BDot: gain must be positive, got {gain}")
-        self.gain = gain
-        self.detumbled_rate = detumbled_rate
-
-    def setup(self, context):
-        super().setup(context)
-        if self.gain is None:
-            self.gain = bdot_gain(context.orbit_rate, context.inclination,
-                                  float(np.min(np.linalg.eigvalsh(context.inertia))))
-        self._last = None
-        self._mode = "detumble"
-        self._no_wheels = np.zeros(context.n_wheels)
-
-    def step(self, t, measurements):
-        mag = measurements.magnetometer
-        if mag is None or not mag.valid or mag.t != t:
-            return self.zero_commands()
-        b = mag.value
-        last, self._last = self._last, (mag.t, b)
-        if last is None or mag.t <= last[0]:
-            return self.zero_commands()
-        bdot = (b - last[1]) / (mag.t - last[0])
-        b2 = float(b @ b)
-        gyro = measurements.gyro
-        rate2 = float(gyro.value @ gyro.value) if gyro is not None else float(bdot @ bdot) / b2
-        self._mode = "detumbled" if rate2 < self.detumbled_rate**2 else "detumble"
-        return Commands(-(self.gain / b2) * bdot, self._no_wheels)
-
-    def telemetry(self):
-        return Telemetry(mode=self._mode)
-
-
 # --- modular composition ---------------------------------------------------------------
 @dataclass
 class Mode:
@@ -319,6 +247,11 @@ class ModularFlightSoftware(FlightSoftware):
 
     An estimator shared by several modes keeps running across their transitions (it is
     updated once per step by whichever mode is active).
+
+    Attributes
+    ----------
+    transitions : list of (float, str)
+        ``(t, new mode)`` of every switch.
     """
 
     def __init__(self, modes: list[Mode], initial: str | None = None):
@@ -329,6 +262,7 @@ class ModularFlightSoftware(FlightSoftware):
         if self.mode not in self.modes:
             raise ValueError(f"ModularFlightSoftware: unknown initial mode {self.mode!r}")
         self._estimate = None
+        self.transitions: list[tuple[float, str]] = []
 
     def setup(self, context):
         super().setup(context)
@@ -348,15 +282,24 @@ class ModularFlightSoftware(FlightSoftware):
             if nxt is not None:
                 if nxt not in self.modes:
                     raise ValueError(f"mode {mode.name!r}: transition to unknown mode {nxt!r}")
+                if nxt != self.mode:
+                    self.transitions.append((float(t), nxt))
                 self.mode = nxt
         return commands
+
+    def report(self) -> dict:
+        """For summary.json: the mode switches and the ``summary()`` of every estimator and
+        controller that has one (e.g. MPC solve statistics and fallback count)."""
+        out: dict = {"transitions": [[t, m] for t, m in self.transitions], "final_mode": self.mode}
+        seen = set()
+        for m in self.modes.values():
+            for role, part in (("controller", m.controller), ("estimator", m.estimator)):
+                if part is not None and id(part) not in seen and hasattr(part, "summary"):
+                    out[f"{m.name}.{role}"] = part.summary()
+                    seen.add(id(part))
+        return out
 
     def telemetry(self):
         ctrl = self.modes[self.mode].controller
         return Telemetry(mode=self.mode, estimate=self._estimate,
                          q_target=getattr(ctrl, "q_target", None))
-
-
-FLIGHT_SOFTWARE: dict[str, type] = {"none": NoFlightSoftware, "bdot": BDot}
-"""Flight software selectable by name in a scenario (``[flight_software] type = ...``);
-``type = "package.module:Class"`` imports a user's class instead."""

@@ -51,6 +51,10 @@ def summarize(data: dict, meta: dict) -> dict:
     t = data["t"]
     det = detumble_time(t, data["omega"], meta["detumble_rate_rad_s"])
     settle = max(meta["settle_time_s"], det if det is not None else 0.0)
+    if "q_target" in data:
+        targeted = np.nonzero(np.isfinite(data["q_target"][:, 0]))[0]
+        if targeted.size:
+            settle = max(settle, float(t[targeted[0]]) + meta.get("acquisition_time_s", 0.0))
     late = t >= settle
     if "q_target" in data and np.any(np.isfinite(data["q_target"][late, 0])):
         ok = late & np.isfinite(data["q_target"][:, 0])
@@ -83,6 +87,7 @@ def summarize(data: dict, meta: dict) -> dict:
                                 if wheel is not None and wheel.size else 0.0),
         "max_dipole_Am2": float(np.max(np.linalg.norm(data["dipole"], axis=1))) if len(t) else 0.0,
         "final_mode": meta.get("final_mode", ""),
+        "flight_software": meta.get("flight_software"),
         "compiled": meta.get("compiled", False),
     }
 

@@ -91,7 +91,7 @@ class FSWSpec:
 
     def build(self):
         """A new flight-software object."""
-        from simulation.flight_software import FLIGHT_SOFTWARE
+        from simulation.adcs import FLIGHT_SOFTWARE
 
         if ":" in self.type:
             import importlib
@@ -147,6 +147,9 @@ class Scenario:
         Rate magnitude (rad/s) defining "detumbled" in the summary.
     settle_time : float
         Time (s) after which pointing errors are counted in the summary.
+    acquisition_time : float
+        Time (s) after the first pointing target before pointing errors are counted (the
+        slew to the target is not pointing error).
     """
 
     name: str
@@ -168,6 +171,7 @@ class Scenario:
     fsw: FSWSpec
     detumble_rate: float
     settle_time: float
+    acquisition_time: float = 0.0
 
     @property
     def substeps(self) -> int:
@@ -263,15 +267,16 @@ class Scenario:
         if an is not None:
             detumble_rate = an.number("detumble_rate", "rate", default=math.radians(0.5), positive=True)
             settle_time = an.number("settle_time", "time", default=0.0, nonneg=True)
+            acquisition_time = an.number("acquisition_time", "time", default=0.0, nonneg=True)
             an.finish()
         else:
-            detumble_rate, settle_time = math.radians(0.5), 0.0
+            detumble_rate, settle_time, acquisition_time = math.radians(0.5), 0.0, 0.0
         root.finish()
         return cls(name=name, source=source, epoch=epoch, duration=duration, dt=dt, env_step=env_step,
                    fsw_period=fsw_period, log_period=log_period, seed=seed, orbit=orbit,
                    environment=environment, disturbances=disturbances, spacecraft=spacecraft,
                    q0=q0, omega0=omega0, fsw=fsw, detumble_rate=detumble_rate, albedo_step=albedo_step,
-                   settle_time=settle_time)
+                   settle_time=settle_time, acquisition_time=acquisition_time)
 
 
 def _orbit(t: Table) -> OrbitSpec:
@@ -365,7 +370,7 @@ def _attitude(t: Table) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _fsw(t: Table) -> FSWSpec:
-    from simulation.flight_software import FLIGHT_SOFTWARE
+    from simulation.adcs import FLIGHT_SOFTWARE
 
     kind = t.string("type")
     if ":" not in kind and kind not in FLIGHT_SOFTWARE:

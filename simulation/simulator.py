@@ -424,7 +424,9 @@ def run(scenario: Scenario, progress: bool = True, flight_software=None, compile
         "scenario": scn.name, "epoch": scn.epoch.isoformat(), "seed": scn.seed,
         "wall_time_s": time.perf_counter() - wall0, "sim_duration_s": steps * period, "steps": steps,
         "dynamics_steps": steps * nsub, "detumble_rate_rad_s": scn.detumble_rate,
-        "settle_time_s": scn.settle_time, "final_omega": x[4:7].copy(),
+        "settle_time_s": scn.settle_time, "acquisition_time_s": scn.acquisition_time,
+        "final_omega": x[4:7].copy(),
+        "flight_software": fsw.report() if hasattr(fsw, "report") else None,
         "final_mode": str(log["mode"][-1]) if n_log else "", "compiled": is_compiled,
     }
     return Results(log, summarize(log, meta), meta)

@@ -1,19 +1,18 @@
-"""Flight-software interface: the B-dot law, its gain, and the modular mode logic."""
+"""Flight-software interface: the B-dot gain, the modular mode logic and its report."""
 
 import math
 
 import numpy as np
 import pytest
 
+from controllers.bdot import bdot_gain
 from simulation.flight_software import (
-    BDot,
     Commands,
     Estimate,
     FSWContext,
     Measurements,
     Mode,
     ModularFlightSoftware,
-    bdot_gain,
     rate_below,
 )
 from simulation.sensors import Reading
@@ -34,34 +33,6 @@ def test_bdot_gain_avanzini_giulietti():
     assert k == pytest.approx(5.951e-6, rel=1e-3)  # 2 x 1.0852e-3 x 1.9913 x 1.377e-3
     with pytest.raises(ValueError):
         bdot_gain(0.0, 1.0, 1e-3)
-
-
-def test_bdot_torque_damps_rate():
-    """For ḃ = b × ω (inertially fixed field, rotating body) the B-dot torque m × b equals
-    −k ω⊥ (the rate component perpendicular to b), exactly."""
-    fsw = BDot(gain=2e-6)
-    fsw.setup(context())
-    b0 = np.array([20e-6, -10e-6, 35e-6])
-    w = np.array([0.1, -0.05, 0.2])
-    dt = 1e-3
-    b1 = b0 + dt * np.cross(b0, w)  # body-frame field one short step later
-    assert np.allclose(fsw.step(0.0, Measurements(0.0, magnetometer=Reading(0.0, b0, True))).dipole, 0)
-    m = fsw.step(dt, Measurements(dt, magnetometer=Reading(dt, b1, True))).dipole
-    tau = np.cross(m, b1)
-    bh = b1 / np.linalg.norm(b1)
-    w_perp = w - bh * (bh @ w)
-    np.testing.assert_allclose(tau, -2e-6 * w_perp, rtol=2e-3)  # O(ω dt) from the finite difference
-    assert tau @ w < 0
-
-
-def test_bdot_ignores_stale_or_invalid_readings():
-    fsw = BDot()
-    fsw.setup(context())
-    r = Reading(0.0, np.array([1e-5, 0, 0]), True)
-    fsw.step(0.0, Measurements(0.0, magnetometer=r))
-    assert np.all(fsw.step(1.0, Measurements(1.0, magnetometer=r)).dipole == 0)  # stale (t = 0)
-    bad = Reading(2.0, np.array([2e-5, 0, 0]), False)
-    assert np.all(fsw.step(2.0, Measurements(2.0, magnetometer=bad)).dipole == 0)
 
 
 class Fixed:
@@ -105,3 +76,17 @@ def test_modular_mode_transition_after_hold():
     assert det.calls == 5 and point.calls == 2
     with pytest.raises(ValueError, match="unknown initial mode"):
         ModularFlightSoftware([Mode("a", det)], initial="b")
+    # the switch is recorded, and reported with every part's summary()
+    assert fsw.transitions == [(4.0, "point")]
+    rep = fsw.report()
+    assert rep["transitions"] == [[4.0, "point"]] and rep["final_mode"] == "point"
+
+
+def test_flight_software_by_name():
+    from simulation.adcs import FLIGHT_SOFTWARE, detumble_and_point
+
+    assert set(FLIGHT_SOFTWARE) == {"none", "bdot", "detumble-point"}
+    fsw = detumble_and_point(estimator="ukf", pointing="pd")
+    assert fsw.estimator.kind == "ukf"
+    with pytest.raises(ValueError, match="estimator='ekf'"):
+        detumble_and_point(estimator="ekf")
