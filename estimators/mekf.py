@@ -261,7 +261,7 @@ class MEKF:
         if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-12:
             raise ValueError(f"q0: expected a non-zero quaternion of shape (4,), got {q0!r}")
         self.q = q / np.linalg.norm(q)
-        self.bias = np.array(bias0, dtype=float).reshape(3)
+        self._second = np.array(bias0, dtype=float).reshape(3)  # error-state block 3:6
         self.mag_bias = np.array(mag_bias0, dtype=float).reshape(3)
         self.estimate_mag_bias = bool(estimate_mag_bias)
         self.n = 9 if self.estimate_mag_bias else 6
@@ -284,6 +284,15 @@ class MEKF:
         self._reset = FastFunction(_reset_function())
         self._fused_updates: dict[str, FastFunction] = {}
         self._ones = {m: np.ones(m) for m in (2, 3, 4, 6, 8, 12)}
+
+    @property
+    def bias(self) -> np.ndarray:
+        """Gyro-bias estimate, rad/s (body)."""
+        return self._second
+
+    @bias.setter
+    def bias(self, value) -> None:
+        self._second = np.array(value, dtype=float).reshape(3)
 
     # --- helpers ------------------------------------------------------------------------
     def _checked_covariance(self, P: np.ndarray, name: str) -> np.ndarray:
@@ -329,7 +338,7 @@ class MEKF:
         wm = np.asarray(omega_meas, dtype=float)
         if wm.shape != (3,) or not np.isfinite(wm).all():
             raise ValueError(f"propagate: omega_meas={omega_meas!r} must be 3 finite rates (rad/s)")
-        q, P = self._propagate(self.q, self.bias, wm, dt, self.P.ravel(), self.gyro.arw, self.gyro.rrw)
+        q, P = self._propagate(self.q, self._second, wm, dt, self.P.ravel(), self.gyro.arw, self.gyro.rrw)
         self.q = q.reshape(4)
         self.P = P
 
@@ -350,7 +359,7 @@ class MEKF:
         if sig2.shape != (m,) or not (sig2 > 0.0).all() or not np.isfinite(sig2).all():
             raise ValueError(f"{kind} update: sigma={sigma!r} must be positive and finite (scalar or {m})")
         q, beta, mb, P, nis, dof, y, H = self._fused(kind)(
-            self.q, self.bias, self.mag_bias, self.P.ravel(), z, ref, sig2
+            self.q, self._second, self.mag_bias, self.P.ravel(), z, ref, sig2
         )
         nis, dof = float(nis[0]), int(round(float(dof[0])))
         if dof == 0:
@@ -363,11 +372,11 @@ class MEKF:
             dx, P = kalman_update(np.zeros(self.n), self.P, y, np.diag(sig2), H)
             P = 0.5 * (P + P.T)
             q = self._reset(self.q, dx[:3])
-            beta = self.bias + dx[3:6]
+            beta = self._second + dx[3:6]
             mb = self.mag_bias + dx[6:9] if self.estimate_mag_bias else self.mag_bias
         if not np.isfinite(P).all() or not (P.diagonal() > 0.0).all():
             raise ValueError(f"MEKF covariance lost positive definiteness after a {kind} update")
-        self.q, self.bias, self.P = q.copy(), beta.copy(), P.copy()
+        self.q, self._second, self.P = q.copy(), beta.copy(), P.copy()
         if self.estimate_mag_bias:
             self.mag_bias = mb.copy()
         return UpdateResult(True, nis, dof, y)
