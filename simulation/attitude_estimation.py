@@ -31,10 +31,12 @@ import numpy as np
 from environment.constants import AU, SOLAR_FLUX_1AU
 from environment.ephemeris import sun_position
 from estimators.deterministic import q_method
+from estimators.dynamics_mekf import DynamicsMEKF
 from estimators.mekf import MEKF, GyroNoise
 from estimators.ukf import UKF
 from simulation.flight_software import Estimate, Measurements
 from simulation.sensors import _sensor_frame
+from symbolic.environment_vector import pack_env
 from symbolic.quaternion import rotate
 
 __all__ = ["AttitudeEstimator", "css_sun_vector"]
@@ -74,7 +76,8 @@ class AttitudeEstimator:
     bias0 : array_like, shape (3,)
         Initial gyro-bias estimate, rad/s.
     initial_sigma_deg, initial_bias_sigma_deg_s : float
-        One-sigma initial attitude (deg, per axis) and bias (deg/s, per axis) uncertainty.
+        One-sigma initial attitude (deg, per axis) and bias (deg/s, per axis) uncertainty;
+        without a gyro the second is that of the body rate (and ``bias0`` its initial value).
     mag_sigma_T : float, optional
         Magnetometer error per axis used by the filter, T; default: the root sum square of
         the sensor noise, its quantisation, its bias and its scale-factor and misalignment
@@ -90,6 +93,10 @@ class AttitudeEstimator:
         MEKF only: estimate a magnetometer bias too.
     gate_probability : float or None
         Innovation gate of the filter.
+    torque_noise : float
+        Without a gyro: the unmodelled disturbance-torque density of the model-driven filter,
+        N·m/√Hz (the model has gravity gradient, residual dipole and the commands; the
+        default covers the drag and radiation torques of a 1U CubeSat, ~1e-7 N·m).
     record : bool
         Keep every step's ``(t, q, bias, P)`` in :attr:`history` (for consistency analyses
         such as NEES, which need the full covariance, not the logged diagonal).
@@ -99,7 +106,8 @@ class AttitudeEstimator:
                  initial_bias_sigma_deg_s: float = 0.5, mag_sigma_T: float | None = None,
                  model_error_T: float = 100e-9, css_sigma: float | None = None,
                  albedo_correction: bool = False, estimate_mag_bias: bool = False,
-                 gate_probability: float | None = 0.9999, record: bool = False):
+                 gate_probability: float | None = 0.9999, record: bool = False,
+                 torque_noise: float = 5e-7):
         if filter not in FILTERS:
             raise ValueError(f"filter={filter!r}: expected one of {sorted(FILTERS)}")
         if estimate_mag_bias and filter != "mekf":
@@ -118,6 +126,7 @@ class AttitudeEstimator:
         self.estimate_mag_bias = estimate_mag_bias
         self.gate_probability = gate_probability
         self.record = record
+        self.torque_noise = torque_noise
         self.history: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
         self.filter = None
         self.started_at: float | None = None
@@ -134,14 +143,22 @@ class AttitudeEstimator:
         """Read the sensor configuration (noise, photodiode normals) from the context."""
         self.context = context
         sensors = context.spacecraft.sensors
-        if sensors.gyro is None:
-            raise ValueError("AttitudeEstimator: the gyro-driven filter needs a gyro (none fitted)")
-        g = sensors.gyro
-        # a first-order Gauss-Markov bias of variance σ_b² and time constant τ drives the
-        # bias like a rate random walk of density 2σ_b²/τ over times shorter than τ
-        rrw = math.sqrt(g.rrw**2 + (2.0 * g.bias_instability**2 / g.bias_correlation_time
-                                    if g.bias_instability > 0 else 0.0))
-        self.gyro_noise = GyroNoise(max(g.arw, 1e-7), max(rrw, 1e-9))
+        self.gyroless = sensors.gyro is None
+        if self.gyroless:
+            if self.kind != "mekf":
+                raise ValueError("AttitudeEstimator: without a gyro only filter='mekf' (model-driven) works")
+            from symbolic.model import SpacecraftModel
+
+            self.model = SpacecraftModel(context.spacecraft.to_spacecraft(),
+                                         disturbances=("gravity_gradient", "residual_dipole"))
+            self._u = np.zeros(self.model.nu)
+        else:
+            g = sensors.gyro
+            # a first-order Gauss-Markov bias of variance σ_b² and time constant τ drives the
+            # bias like a rate random walk of density 2σ_b²/τ over times shorter than τ
+            rrw = math.sqrt(g.rrw**2 + (2.0 * g.bias_instability**2 / g.bias_correlation_time
+                                        if g.bias_instability > 0 else 0.0))
+            self.gyro_noise = GyroNoise(max(g.arw, 1e-7), max(rrw, 1e-9))
         m = sensors.magnetometer
         if m is not None and self.mag_sigma is None:
             b_typ = 50e-6
@@ -200,8 +217,14 @@ class AttitudeEstimator:
             b_b = np.asarray(meas.magnetometer.value, dtype=float)
             q0, _ = q_method(np.stack([b_b, s_b]), np.stack([ref.b_gcrf, ref.sun_gcrf]),
                              [self.mag_sigma / np.linalg.norm(b_b), self.css_sigma * 2.0])
-        cls = FILTERS[self.kind]
         P0 = np.diag([self.sig0**2] * 3 + [self.bsig0**2] * 3)
+        if self.gyroless:
+            self.filter = DynamicsMEKF(q0, self.bias0, self.model, self.torque_noise, P0=P0,
+                                       gate_probability=self.gate_probability,
+                                       css_normals=self.css_normals)
+            self.started_at = float(t)
+            return True
+        cls = FILTERS[self.kind]
         kwargs = dict(bias0=self.bias0, P0=P0, gate_probability=self.gate_probability,
                       css_normals=self.css_normals)
         if self.kind == "mekf":
@@ -215,16 +238,19 @@ class AttitudeEstimator:
     def update(self, t: float, meas: Measurements) -> Estimate | None:
         """One estimation step at ``t`` (s since the epoch); None until the filter has started."""
         gyro = meas.gyro
-        if gyro is None:
+        if gyro is None and not self.gyroless:
             return None
-        w = np.asarray(gyro.value, dtype=float)
+        w = None if gyro is None else np.asarray(gyro.value, dtype=float)
         if self.filter is None:
             if not self._start(t, meas):
                 self._last_t, self._last_gyro = t, w
                 return None
         elif self._last_t is not None and t > self._last_t:
-            # the rate over the interval: mean of the readings at its ends
-            self.filter.propagate(0.5 * (w + self._last_gyro), t - self._last_t)
+            if self.gyroless:
+                self._propagate_model(t, meas)
+            else:
+                # the rate over the interval: mean of the readings at its ends
+                self.filter.propagate(0.5 * (w + self._last_gyro), t - self._last_t)
         self._last_t, self._last_gyro = t, w
         f = self.filter
         ref = meas.reference
@@ -249,5 +275,25 @@ class AttitudeEstimator:
             self._last_star = t
         if self.record:
             self.history.append((t, f.q.copy(), f.bias.copy(), f.P.copy()))
-        return Estimate(q=f.q.copy(), omega=w - f.bias, bias=f.bias.copy(), cov_diag=np.diag(f.P).copy())
+        omega = f.omega.copy() if self.gyroless else w - f.bias
+        return Estimate(q=f.q.copy(), omega=omega, bias=f.bias.copy(), cov_diag=np.diag(f.P).copy())
+
+    def commanded(self, t: float, commands) -> None:
+        """The flight software's commands for the period starting at ``t`` (the model-driven
+        filter propagates with them)."""
+        if self.gyroless:
+            self._u = np.concatenate([commands.dipole, commands.wheel_torque])
+
+    def _propagate_model(self, t: float, meas: Measurements) -> None:
+        """Gyro-less propagation from the last step to ``t`` with the model, the commands and
+        the on-board environment (Sun direction, field and orbit; no drag or SRP)."""
+        ref = meas.reference
+        if ref is None:
+            raise ValueError("AttitudeEstimator: the gyro-less filter needs the on-board reference")
+        f = self.filter
+        ctx = self.context
+        axes = np.asarray(ctx.wheel_axes, dtype=float).reshape(-1, 3)
+        h_w = np.asarray(ctx.wheel_inertia, float) * (axes @ f.omega + np.asarray(meas.wheel_speed, float))
+        env = pack_env(ref.r_gcrf, ref.v_gcrf, ref.b_gcrf, ref.sun_gcrf, 0.0 if ref.eclipse else 1.0, 0.0)[0]
+        f.propagate(t - self._last_t, u=self._u, env=env, h_w=h_w)
 

@@ -277,6 +277,8 @@ class ModularFlightSoftware(FlightSoftware):
         mode = self.modes[self.mode]
         self._estimate = mode.estimator.update(t, measurements) if mode.estimator else None
         commands = mode.controller.command(t, measurements, self._estimate)
+        if mode.estimator is not None and hasattr(mode.estimator, "commanded"):
+            mode.estimator.commanded(t, commands)  # a model-driven estimator propagates with them
         if mode.transition is not None:
             nxt = mode.transition(t, measurements, self._estimate)
             if nxt is not None:

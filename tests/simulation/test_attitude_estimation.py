@@ -140,3 +140,22 @@ def test_average_nees_over_50_seeded_runs():
     avg = np.mean(nees_runs, axis=0)
     lo, hi = average_nees_bounds(3, runs)
     assert np.mean((avg > lo) & (avg < hi)) > 0.9, (avg.mean(), lo, hi)
+
+
+def test_gyroless_mekf_in_the_loop():
+    # no gyro: the MEKF propagates with the spacecraft model (gravity gradient, residual
+    # dipole, commands) and estimates the rate too; slow tumble, actuators off. Without the
+    # gyro's short-term reference the attitude is ~3 deg (mag + CSS with albedo); the error
+    # stays consistent with the filter's covariance
+    scn = Scenario.default()
+    sensors = dataclasses.replace(scn.spacecraft.sensors, gyro=None)
+    scn = scn.replace(spacecraft=dataclasses.replace(scn.spacecraft, sensors=sensors),
+                      omega0=np.radians([0.5, -0.3, 0.4]))
+    est = AttitudeEstimator("mekf", initial_bias_sigma_deg_s=1.0)
+    t, err, bound3, sunlit, res = _run(est, 2400.0, scn)
+    late = t > t[0] + 900.0
+    assert np.sqrt(np.mean(err[late & sunlit] ** 2)) < 4.0
+    assert np.mean(err[late] < bound3[late]) > 0.9
+    ok = np.isfinite(res.q_est[:, 0])
+    rate_err = np.degrees(np.linalg.norm(res.omega_est[ok] - res.omega[ok], axis=1))
+    assert np.sqrt(np.mean(rate_err[late] ** 2)) < 0.1  # deg/s, from 0.8 deg/s
