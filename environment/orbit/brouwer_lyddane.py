@@ -68,7 +68,6 @@ from typing import NamedTuple
 import numpy as np
 
 from environment import constants as const
-from environment import frames
 from environment._checks import as_vectors
 from environment.orbit import elements as el
 from environment.orbit.base import DecayError, EarthOrientation, Propagator
@@ -580,18 +579,21 @@ class BrouwerLyddanePropagator(Propagator):
         The TLE's elements are SGP4 (Kozai, WGS-72, TEME) mean elements, not Brouwer's: the
         osculating state SGP4 (the ``sgp4`` package, ``Satrec.twoline2rv``) gives at the TLE
         epoch is rotated TEME → GCRF (:func:`environment.frames.teme_to_gcrf`) and taken as
-        the osculating state to start from. ``field`` keywords (mu, re, j2…j5) are passed to
-        :meth:`from_state`.
-        """
-        from sgp4.api import Satrec
+        the osculating state to start from (through
+        :class:`~environment.orbit.sgp4_propagator.SGP4Propagator`). ``field`` keywords (mu,
+        re, j2…j5) are passed to :meth:`from_state`.
 
-        sat = Satrec.twoline2rv(tle.line1, tle.line2)
-        err, r_km, v_kms = sat.sgp4_tsince(0.0)
-        if err != 0:
-            raise DecayError(f"from_tle: SGP4 error code {err} at the TLE epoch", 0.0)
-        jd = tle.epoch.jd_utc(0.0)
-        eop_args = (eop or EarthOrientation()).args()
-        r, v = frames.teme_to_gcrf(np.array(r_km) * 1e3, np.array(v_kms) * 1e3, jd, *eop_args)
+        Raises
+        ------
+        TypeError
+            If ``tle`` is not an :class:`environment.orbit.tle.TLE`.
+        ValueError
+            If SGP4 rejects the elements (the sgp4 error is named); :class:`DecayError` if
+            the satellite is below the surface at the epoch.
+        """
+        from environment.orbit.sgp4_propagator import SGP4Propagator
+
+        r, v = SGP4Propagator(tle, eop=eop).propagate(0.0)
         return cls.from_state(r, v, tle.epoch, eop=eop, sma=sma, **field)
 
     def mean_elements(self, t) -> MeanElements:

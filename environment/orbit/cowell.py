@@ -158,7 +158,8 @@ class CowellPropagator(Propagator):
         """Start from the SGP4 state (WGS-72 constants) of a TLE at its epoch, in GCRF.
 
         The TLE's mean elements are turned into an osculating state by SGP4 at t = 0
-        (Vallado et al. 2006, through the ``sgp4`` package) and rotated TEME → GCRF. B* is
+        (Vallado et al. 2006, :class:`~environment.orbit.sgp4_propagator.SGP4Propagator`)
+        and rotated TEME → GCRF. B* is
         not translated into a drag model: pass ``forces`` (default point mass).
 
         Raises
@@ -168,19 +169,10 @@ class CowellPropagator(Propagator):
         ValueError
             If SGP4 rejects the elements (the sgp4 error code is named).
         """
-        from sgp4.api import SGP4_ERRORS, WGS72, Satrec
+        from environment.orbit.sgp4_propagator import SGP4Propagator
 
-        from environment.frames import teme_to_gcrf
-        from environment.orbit.tle import TLE
-
-        if not isinstance(tle, TLE):
-            raise TypeError(f"from_tle: expected a TLE, got {type(tle).__name__}")
-        sat = Satrec.twoline2rv(tle.line1, tle.line2, WGS72)
-        err, r_km, v_kms = sat.sgp4_tsince(0.0)
-        if err != 0:
-            raise ValueError(f"from_tle: SGP4 error {err} at the TLE epoch: {SGP4_ERRORS[err]}")
         eop = eop or EarthOrientation()
-        r, v = teme_to_gcrf(np.array(r_km) * 1e3, np.array(v_kms) * 1e3, tle.epoch.jd_utc(0.0), *eop.args())
+        r, v = SGP4Propagator(tle, eop=eop).propagate(0.0)
         return cls(r, v, tle.epoch, forces=forces, eop=eop, **kwargs)
 
     # ------------------------------------------------------------------ equations of motion

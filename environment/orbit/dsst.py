@@ -39,13 +39,11 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from environment import constants as c
-from environment.frames import teme_to_gcrf
 from environment.orbit.base import DecayError, EarthOrientation, Propagator
 from environment.orbit.dsst_forces import ThirdBody, ZonalField, earth_pole_gcrf
 from environment.orbit.dsst_theory import DSSTModel
 from environment.orbit.elements import cartesian_to_equinoctial
 from environment.orbit.equinoctial import equinoctial_state
-from environment.time import Epoch
 
 __all__ = ["DSSTPropagator"]
 
@@ -214,18 +212,22 @@ class DSSTPropagator(Propagator):
         """Propagator through the SGP4 state of ``tle`` at its epoch (TEME → GCRF).
 
         The TLE's own mean elements belong to SGP4's theory, not this one; the SGP4
-        osculating state at the epoch is converted to DSST mean elements (:meth:`from_state`).
-        """
-        from sgp4.api import Satrec
+        osculating state at the epoch (through
+        :class:`~environment.orbit.sgp4_propagator.SGP4Propagator`) is converted to DSST
+        mean elements (:meth:`from_state`, which takes ``options``).
 
-        sat = Satrec.twoline2rv(tle.line1, tle.line2)
-        err, r_km, v_kms = sat.sgp4_tsince(0.0)
-        if err != 0:
-            raise ValueError(f"from_tle: SGP4 error code {err} at the epoch of {tle.satnum}")
-        epoch = Epoch(tle.epoch)
-        eop = options.get("eop") or EarthOrientation()
-        r, v = teme_to_gcrf(np.asarray(r_km) * 1e3, np.asarray(v_kms) * 1e3, epoch.jd_utc(0.0), *eop.args())
-        return cls.from_state(r, v, epoch, **options)
+        Raises
+        ------
+        TypeError
+            If ``tle`` is not an :class:`environment.orbit.tle.TLE`.
+        ValueError
+            If SGP4 rejects the elements (the sgp4 error is named); :class:`DecayError` if
+            the satellite is below the surface at the epoch.
+        """
+        from environment.orbit.sgp4_propagator import SGP4Propagator
+
+        r, v = SGP4Propagator(tle, eop=options.get("eop")).propagate(0.0)
+        return cls.from_state(r, v, tle.epoch, **options)
 
     # --- mean elements -------------------------------------------------------------------
     def _rates(self, t, y):
