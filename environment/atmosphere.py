@@ -17,8 +17,8 @@ Three models share one call, ``model.density(r_gcrf, jd_utc) -> rho`` (kg/m³, s
   (its empirical basis ends near 1000 km).
 
 Heights are geodetic, above the WGS-84 ellipsoid, from GCRF through
-:func:`environment.frames.gcrf_to_itrf` (UT1 = UTC unless the caller rotates the positions
-itself) and :func:`environment.frames.itrf_to_geodetic`. Every model raises ValueError,
+:func:`environment.frames.gcrf_to_geodetic` (UT1 = UTC unless the caller rotates the
+positions itself). Every model raises ValueError,
 naming the height, for a position below the ellipsoid (0 km).
 
 References
@@ -40,30 +40,11 @@ import numpy as np
 from environment._checks import as_vectors
 from environment.constants import EARTH_ROTATION_RATE
 from environment.ephemeris import sun_position
-from environment.frames import gcrf_to_itrf, itrf_to_geodetic
+from environment.frames import gcrf_to_geodetic, gcrf_to_itrf
 
-__all__ = ["Exponential", "HarrisPriester", "NRLMSIS", "geodetic_of_gcrf", "relative_velocity"]
+__all__ = ["Exponential", "HarrisPriester", "NRLMSIS", "relative_velocity"]
 
 _KM = 1.0e3
-
-
-def geodetic_of_gcrf(r_gcrf, jd_utc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """WGS-84 geodetic latitude (rad), east longitude (rad) and height (m) of GCRF positions.
-
-    Parameters
-    ----------
-    r_gcrf : array_like, shape (3,) or (N, 3)
-        Positions, m, GCRF.
-    jd_utc : float or array_like, shape (N,)
-        Julian date(s), UTC (UT1 = UTC, no polar motion: ≲ 400 m along the equator).
-
-    Returns
-    -------
-    lat, lon, h : numpy.ndarray, shape (N,)
-    """
-    r = as_vectors(r_gcrf, "r_gcrf")
-    r_itrf = np.einsum("...ij,...j->...i", gcrf_to_itrf(jd_utc), r)
-    return itrf_to_geodetic(r_itrf)
 
 
 def _check_height(h: np.ndarray, floor: float = 0.0, model: str = "") -> None:
@@ -140,7 +121,7 @@ class Exponential:
 
     def density(self, r_gcrf, jd_utc) -> np.ndarray:
         """Density, kg/m³, shape (N,), at GCRF positions (m) and UTC Julian dates."""
-        _, _, h = geodetic_of_gcrf(r_gcrf, jd_utc)
+        _, _, h = gcrf_to_geodetic(r_gcrf, jd_utc)
         return self.density_at_height(h)
 
     def __repr__(self) -> str:
@@ -262,7 +243,7 @@ class HarrisPriester:
             For a height below 100 km (the table's floor, naming the height) or below 0 km.
         """
         r = as_vectors(r_gcrf, "r_gcrf")
-        _, _, h = geodetic_of_gcrf(r, jd_utc)
+        _, _, h = gcrf_to_geodetic(r, jd_utc)
         _check_height(h)
         _check_height(h, self.floor, "Harris-Priester")
         rho_min, rho_max = self._profiles(np.minimum(h, self.ceiling))
@@ -332,7 +313,7 @@ class NRLMSIS:
 
     def density(self, r_gcrf, jd_utc) -> np.ndarray:
         """Total mass density, kg/m³, shape (N,), at GCRF positions (m) and UTC Julian dates."""
-        lat, lon, h = geodetic_of_gcrf(r_gcrf, jd_utc)
+        lat, lon, h = gcrf_to_geodetic(r_gcrf, jd_utc)
         _check_height(h)
         shape = np.shape(h)
         lat, lon, h = np.atleast_1d(lat, lon, h)

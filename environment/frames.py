@@ -46,6 +46,7 @@ __all__ = [
     "gcrf_to_teme",
     "teme_to_itrf",
     "itrf_to_geodetic",
+    "gcrf_to_geodetic",
     "geodetic_to_itrf",
     "lvlh_to_gcrf",
 ]
@@ -284,6 +285,30 @@ def itrf_to_geodetic(r_itrf):
         )
     lon, lat, h = erfa.gc2gde(WGS84_A, WGS84_F, r)
     return lat, lon, h
+
+
+def gcrf_to_geodetic(r_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0):
+    """WGS-84 geodetic latitude, longitude and height of GCRF positions.
+
+    :func:`gcrf_to_itrf` followed by :func:`itrf_to_geodetic`.
+
+    Parameters
+    ----------
+    r_gcrf : array_like, shape (3,) or (N, 3)
+        Positions, m, GCRF.
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC.
+    dut1, xp, yp : float, optional
+        UT1 − UTC (s) and polar motion (arcsec); without them UT1 = UTC and no polar motion
+        (≲ 400 m along the equator).
+
+    Returns
+    -------
+    lat, lon, h : numpy.ndarray, shape (N,)
+        Geodetic latitude (rad), east longitude (rad), height above the ellipsoid (m).
+    """
+    r = as_vectors(r_gcrf, "r_gcrf")
+    return itrf_to_geodetic(_apply(gcrf_to_itrf(jd_utc, dut1, xp, yp), r))
 
 
 def geodetic_to_itrf(lat, lon, h):

@@ -87,6 +87,17 @@ def test_geodetic_round_trip_below_a_millimetre_including_poles():
     np.testing.assert_allclose(np.linalg.norm(r[-2]), 6356752.314245 + h[-2], atol=1e-3)
 
 
+def test_gcrf_to_geodetic_of_the_vallado_example_state():
+    # the published GCRF position of Example 3-15 must fall on the geodetic coordinates of
+    # its published ITRF position: 1 m (the example's mm printing and the omitted dX, dY)
+    lat, lon, h = frames.gcrf_to_geodetic(R_GCRF, EPOCH.jd_utc(), EOP["dut1"], EOP["xp"], EOP["yp"])
+    lat0, lon0, h0 = frames.itrf_to_geodetic(R_ITRF)
+    rad = np.linalg.norm(R_ITRF)
+    assert abs(lat - lat0) * rad < 1.0
+    assert abs(lon - lon0) * rad < 1.0
+    assert abs(h - h0) < 1.0
+
+
 def test_lvlh_axes():
     r = np.array([[7.0e6, 0.0, 0.0], [0.0, 7.1e6, 1.0e5]])
     v = np.array([[0.0, 7.5e3, 0.0], [-7.4e3, 0.0, 1.0e2]])

@@ -13,12 +13,11 @@ from environment.atmosphere import (
     NRLMSIS,
     Exponential,
     HarrisPriester,
-    geodetic_of_gcrf,
     relative_velocity,
 )
 from environment.constants import EARTH_MOON_MASS_RATIO, EARTH_ROTATION_RATE
 from environment.ephemeris import _jd_tdb
-from environment.frames import gcrf_to_itrf, gcrf_to_itrf_state, geodetic_to_itrf
+from environment.frames import gcrf_to_geodetic, gcrf_to_itrf, gcrf_to_itrf_state, geodetic_to_itrf
 
 JD = 2460390.25  # 2024-03-21 18:00 UTC
 
@@ -33,7 +32,7 @@ def _gcrf_at_height(u, h, jd):
     iteration on the radius (converges to < 1 µm in 4 steps)."""
     rad = 6.37e6 + np.asarray(h, float)
     for _ in range(6):
-        rad = rad + (h - geodetic_of_gcrf(u * rad[..., None], jd)[2])
+        rad = rad + (h - gcrf_to_geodetic(u * rad[..., None], jd)[2])
     return u * rad[..., None]
 
 
