@@ -31,6 +31,7 @@ from numpy.polynomial import polynomial as P
 
 from environment import constants as c
 from environment.frames import gcrf_to_itrf
+from environment.orbit.forces import _tabulated, _third_body_acceleration
 
 __all__ = ["ZonalField", "ThirdBody", "earth_pole_gcrf"]
 
@@ -156,10 +157,11 @@ class ThirdBody:
 
     Notes
     -----
-    a = mu_b [(s − r)/|s − r|³ − s/|s|³] evaluated as −mu_b/|s − r|³ [r + f(q) s] with
-    Battin's f(q) = q (3 + 3q + q²)/(1 + (1 + q)^{3/2}), q = r·(r − 2s)/|s|², which avoids
-    the cancellation of the two nearly equal terms. The DSST averaging holds the body at its
-    position of the mean-element time over one satellite revolution.
+    The acceleration is :func:`environment.orbit.forces._third_body_acceleration` (Battin's
+    f(q) form, free of the cancellation of the direct and indirect terms), shared with the
+    Cowell force model; this class adds the potential and a caller-given body position.
+    The DSST averaging holds the body at its position of the mean-element time over one
+    satellite revolution.
     """
 
     def __init__(self, mu: float, position: Callable, name: str = "body"):
@@ -173,19 +175,15 @@ class ThirdBody:
 
     @classmethod
     def sun(cls) -> ThirdBody:
-        """The Sun: environment.ephemeris.sun_position on 6-hour interpolation nodes."""
-        from environment.ephemeris import sun_position
-        from environment.orbit._tables import InterpolatedEphemeris
-
-        return cls(c.MU_SUN, InterpolatedEphemeris(sun_position, 0.25), "Sun")
+        """The Sun: environment.ephemeris.sun_position on 6-hour interpolation nodes (the
+        table of :class:`environment.orbit.forces.ThirdBody`)."""
+        return cls(c.MU_SUN, _tabulated("sun"), "Sun")
 
     @classmethod
     def moon(cls) -> ThirdBody:
-        """The Moon: environment.ephemeris.moon_position on 1-hour interpolation nodes."""
-        from environment.ephemeris import moon_position
-        from environment.orbit._tables import InterpolatedEphemeris
-
-        return cls(c.MU_MOON, InterpolatedEphemeris(moon_position, 1.0 / 24.0), "Moon")
+        """The Moon: environment.ephemeris.moon_position on 1-hour interpolation nodes (the
+        table of :class:`environment.orbit.forces.ThirdBody`)."""
+        return cls(c.MU_MOON, _tabulated("moon"), "Moon")
 
     def acceleration(self, r, v, jd_utc, body_position=None) -> np.ndarray:
         """Third-body perturbation (m/s², GCRF) on satellites at ``r`` (m, GCRF).
@@ -194,11 +192,7 @@ class ThirdBody:
         """
         r = np.asarray(r, dtype=float)
         s = np.asarray(self.position(jd_utc) if body_position is None else body_position, dtype=float)
-        d = s - r
-        dn = np.linalg.norm(d, axis=-1)
-        q = np.einsum("...i,...i->...", r, r - 2.0 * s) / np.einsum("...i,...i->...", s, s)
-        fq = q * (3.0 + 3.0 * q + q * q) / (1.0 + (1.0 + q) ** 1.5)
-        return (-self.mu / dn**3)[..., None] * (r + fq[..., None] * s)
+        return _third_body_acceleration(self.mu, r, s)
 
     def potential(self, r, body_position) -> np.ndarray:
         """Tidal (perturbing) potential mu_b [1/|s − r| − 1/|s| − r·s/|s|³], m²/s², whose

@@ -48,6 +48,34 @@ def _tabulated(body: str):
     return InterpolatedEphemeris(ephemeris.moon_position, _MOON_STEP_DAYS)
 
 
+def _third_body_acceleration(mu: float, r, s) -> np.ndarray:
+    """Acceleration (m/s²) of a satellite at ``r`` relative to the Earth from a body at ``s``.
+
+    ``a = −μ_b [(r − s)/|r − s|³ + s/|s|³]``, the direct attraction minus the body's pull on
+    the Earth, written as ``−μ_b/|s − r|³ [r + f(q) s]`` with Battin's
+    ``f(q) = q (3 + 3q + q²)/(1 + (1 + q)^{3/2})``, ``q = r·(r − 2s)/|s|²``, so that the two
+    nearly equal terms do not cancel in floating point.
+
+    Parameters
+    ----------
+    mu : float
+        Gravitational parameter of the body, m³/s².
+    r, s : numpy.ndarray, shape (..., 3), broadcastable
+        Geocentric positions of the satellite and of the body, m, same frame (GCRF).
+
+    References
+    ----------
+    Battin, R. H., *An Introduction to the Mathematics and Methods of Astrodynamics*, rev.
+    ed., 1999, §8.4 (the function f(q)).
+    Montenbruck, O. & Gill, E., *Satellite Orbits*, 2000, §3.3 (the indirect term).
+    """
+    d = s - r
+    dn = np.sqrt(np.einsum("...i,...i->...", d, d))
+    q = np.einsum("...i,...i->...", r, r - 2.0 * s) / np.einsum("...i,...i->...", s, s)
+    fq = q * (3.0 + 3.0 * q + q * q) / (1.0 + (1.0 + q) ** 1.5)
+    return (-mu / dn**3)[..., None] * (r + fq[..., None] * s)
+
+
 def _positive(value, name: str) -> float:
     value = float(value)
     if not (np.isfinite(value) and value > 0.0):
@@ -234,7 +262,8 @@ class ThirdBody(ForceModel):
     """Point-mass attraction of the Sun or the Moon on the satellite, relative to the Earth.
 
     ``a = −μ_b [(r − s)/|r − s|³ + s/|s|³]`` with ``s`` the body's geocentric position: the
-    direct term minus the body's attraction on the Earth (the indirect term).
+    direct term minus the body's attraction on the Earth (the indirect term), evaluated in
+    Battin's form (:func:`_third_body_acceleration`, shared with the DSST model).
 
     Parameters
     ----------
@@ -266,18 +295,16 @@ class ThirdBody(ForceModel):
         return f"ThirdBody({self.body!r})"
 
     def _geometry(self, r, jd_utc):
+        """Satellite positions (N, 3) and the body's positions broadcast to them, m, GCRF."""
         r = np.atleast_2d(r)
-        s = np.broadcast_to(self._position(jd_utc), r.shape)
-        return r - s, s
+        return r, np.broadcast_to(self._position(jd_utc), r.shape)
 
     def acceleration(self, t, r, v, jd_utc) -> np.ndarray:
-        d, s = self._geometry(r, jd_utc)
-        dn = np.linalg.norm(d, axis=-1, keepdims=True)
-        sn = np.linalg.norm(s, axis=-1, keepdims=True)
-        return -self.mu * (d / dn**3 + s / sn**3)
+        return _third_body_acceleration(self.mu, *self._geometry(r, jd_utc))
 
     def partials(self, t, r, v, jd_utc) -> tuple[np.ndarray, np.ndarray]:
-        d, _ = self._geometry(r, jd_utc)
+        r, s = self._geometry(r, jd_utc)
+        d = r - s
         dn = np.linalg.norm(d, axis=-1)
         u = d / dn[:, None]
         g = self.mu / dn[:, None, None] ** 3 * (3.0 * u[:, :, None] * u[:, None, :] - np.eye(3))
