@@ -215,6 +215,65 @@ _LEGENDRE = {
 }
 
 
+class _ZonalSeries:
+    """The zonal terms J_2 … J_N about a unit axis u, as power series in s = r̂·u.
+
+    Shared by :class:`ZonalGravity` (u = ITRF z) and the DSST zonal field
+    (:class:`environment.orbit.dsst_forces.ZonalField`, u held fixed in GCRF). With the
+    perturbing potential ``R = −Σ μ J_n Rⁿ / rⁿ⁺¹ P_n(s)`` the perturbing acceleration is
+    ``∇R = Σ μ J_n Rⁿ / rⁿ⁺² [((n + 1) P_n(s) + s P_n'(s)) r̂ − P_n'(s) u]``. The polynomials
+    P_n, (n + 1) P_n + s P_n' and −P_n' are tabulated once by powers of s (from
+    :data:`_LEGENDRE`), so an evaluation is a few small contractions over all points.
+
+    Parameters
+    ----------
+    j : array_like, shape (N − 1,)
+        Unnormalised J_2 … J_N.
+    mu, radius : float
+        GM (m³/s²) and reference radius (m) the J_n belong to.
+    """
+
+    def __init__(self, j, mu: float, radius: float):
+        self.jn = np.asarray(j, dtype=float)
+        self.degree = self.jn.size + 1
+        self.mu, self.radius = float(mu), float(radius)
+        pp = np.polynomial.polynomial
+        width = self.degree + 1
+        # rows: degree n; columns: coefficient of s^k
+        p_tab, radial_tab, axis_tab = (np.zeros((self.jn.size, width)) for _ in range(3))
+        for row, n in enumerate(range(2, self.degree + 1)):
+            pn = _LEGENDRE[n]
+            dpn = pp.polyder(pn)
+            p_tab[row, : n + 1] = pn
+            radial_tab[row, : n + 1] = pp.polyadd((n + 1) * pn, pp.polymulx(dpn))[: n + 1]
+            axis_tab[row, :n] = -dpn
+        self._p_tab, self._radial_tab, self._axis_tab = p_tab.T, radial_tab.T, axis_tab.T
+
+    def _terms(self, rn, s):
+        """Powers s^0 … s^N and J_n (R/r)ⁿ for n = 2 … N."""
+        powers = np.ones(s.shape + (self.degree + 1,))
+        powers[..., 1:] = s[..., None]
+        powers = np.cumprod(powers, axis=-1)
+        ratio = np.empty(s.shape + (self.degree - 1,))
+        ratio[...] = (self.radius / rn)[..., None]
+        scale = self.jn * np.cumprod(ratio, axis=-1) * (self.radius / rn)[..., None]
+        return powers, scale
+
+    def potential(self, rn, s) -> np.ndarray:
+        """Perturbing potential R (m²/s²) at distances ``rn`` (m) and axis sines ``s``."""
+        powers, scale = self._terms(rn, s)
+        return -self.mu / rn * np.einsum("...n,...k,kn->...", scale, powers, self._p_tab)
+
+    def radial_axial(self, rn, s) -> tuple[np.ndarray, np.ndarray]:
+        """Components (m/s²) of the perturbing acceleration along r̂ and along u."""
+        powers, scale = self._terms(rn, s)
+        k = self.mu / (rn * rn)
+        # einsum, not BLAS: these are many tiny products
+        coef_r = k * np.einsum("...n,...k,kn->...", scale, powers, self._radial_tab)
+        coef_u = k * np.einsum("...n,...k,kn->...", scale, powers, self._axis_tab)
+        return coef_r, coef_u
+
+
 class ZonalGravity(_EarthGravity):
     """Point mass plus the zonal harmonics J2 … J6 in closed form (axisymmetric about ITRF z).
 
@@ -252,7 +311,9 @@ class ZonalGravity(_EarthGravity):
         if not (mu > 0 and radius > 0):
             raise ValueError(f"mu={mu!r}, radius={radius!r}: expected positive values")
         self.degree, self.mu, self.radius, self.j = degree, float(mu), float(radius), j
+        self._series = _ZonalSeries(j, mu, radius)
         pp = np.polynomial.polynomial
+        # the gradient also needs P_n'' (per degree; the series covers potential and acceleration)
         self._poly = [
             (n, jn, _LEGENDRE[n], pp.polyder(_LEGENDRE[n]), pp.polyder(_LEGENDRE[n], 2))
             for n, jn in zip(range(2, degree + 1), j, strict=True)
@@ -269,21 +330,14 @@ class ZonalGravity(_EarthGravity):
     def potential(self, r_itrf) -> np.ndarray:
         """Potential, J/kg, at ITRF positions (m)."""
         r, shape, rad, s = self._terms(r_itrf)
-        total = np.ones_like(rad)
-        for n, jn, c, _, _ in self._poly:
-            total -= jn * (self.radius / rad) ** n * np.polynomial.polynomial.polyval(s, c)
-        return (self.mu / rad * total).reshape(shape)
+        return (self.mu / rad + self._series.potential(rad, s)).reshape(shape)
 
     def acceleration_itrf(self, r_itrf) -> np.ndarray:
         """Acceleration, m/s², ITRF, at ITRF positions (m)."""
         r, shape, rad, s = self._terms(r_itrf)
-        acc = -self.mu * r / rad[:, None] ** 3
-        pp = np.polynomial.polynomial
-        for n, jn, c, d1, _ in self._poly:
-            p, dp = pp.polyval(s, c), pp.polyval(s, d1)
-            k = self.mu * jn * self.radius**n / rad ** (n + 2)
-            acc += k[:, None] * ((n + 1) * p + s * dp)[:, None] * r / rad[:, None]
-            acc[:, 2] -= k * dp
+        coef_r, coef_u = self._series.radial_axial(rad, s)
+        acc = (coef_r / rad - self.mu / rad**3)[:, None] * r
+        acc[:, 2] += coef_u
         return acc.reshape(shape + (3,))
 
     def gradient_itrf(self, r_itrf) -> np.ndarray:

@@ -26,11 +26,10 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from numpy.polynomial import legendre
-from numpy.polynomial import polynomial as P
 
 from environment import constants as c
 from environment.frames import gcrf_to_itrf
+from environment.gravity import _ZonalSeries
 from environment.orbit.forces import _tabulated, _third_body_acceleration
 
 __all__ = ["ZonalField", "ThirdBody", "earth_pole_gcrf"]
@@ -62,8 +61,9 @@ class ZonalField:
     With s = (r·u)/|r| the sine of the latitude above the equator normal to u, the
     perturbing potential is R = −Σ mu J_n Rₑⁿ / rⁿ⁺¹ P_n(s) and its gradient
     a = Σ mu J_n Rₑⁿ / rⁿ⁺² [((n + 1) P_n(s) + s P_n'(s)) r̂ − P_n'(s) u].
-    The polynomials in s, P_n, (n + 1) P_n + s P_n' and P_n', are tabulated once as power
-    series (numpy.polynomial.legendre.leg2poly), so a call costs a few matrix products.
+    The series in s is :class:`environment.gravity._ZonalSeries`, shared with
+    :class:`environment.gravity.ZonalGravity` (whose axis is ITRF z and which adds the
+    central term), so a call costs a few small contractions.
     For J2 this is −(3/2) J2 mu Rₑ²/r⁴ [(1 − 5 s²) r̂ + 2 s u] (Vallado eq. 8-32).
     """
 
@@ -78,38 +78,8 @@ class ZonalField:
         self.axis = u / np.linalg.norm(u)
         self.mu = float(mu)
         self.radius = float(radius)
-        degrees = np.arange(2, self.degree + 1)
-        self._degrees = degrees
-        self._jn = np.array([_J[n] for n in degrees])
-        width = self.degree + 1
-        # rows: degree n; columns: coefficient of s^k
-        p_tab, radial_tab, axis_tab = (np.zeros((degrees.size, width)) for _ in range(3))
-        for row, n in enumerate(degrees):
-            pn = legendre.leg2poly(np.eye(n + 1)[n])
-            dpn = P.polyder(pn)
-            p_tab[row, : n + 1] = pn
-            radial_tab[row, : n + 1] = P.polyadd((n + 1) * pn, P.polymulx(dpn))[: n + 1]
-            axis_tab[row, :n] = -dpn
-        self._p_tab, self._radial_tab, self._axis_tab = p_tab.T, radial_tab.T, axis_tab.T
-
-    def _terms(self, rn, s):
-        """Powers s^0…s^degree and J_n (Rₑ/r)ⁿ for n = 2…degree."""
-        powers = np.ones(s.shape + (self.degree + 1,))
-        powers[..., 1:] = s[..., None]
-        powers = np.cumprod(powers, axis=-1)
-        ratio = np.empty(s.shape + (self.degree - 1,))
-        ratio[...] = (self.radius / rn)[..., None]
-        scale = self._jn * np.cumprod(ratio, axis=-1) * (self.radius / rn)[..., None]
-        return powers, scale
-
-    def _radial_axial(self, rn, s):
-        """Coefficients of r̂ and u in the acceleration (m/s²)."""
-        powers, scale = self._terms(rn, s)
-        k = self.mu / (rn * rn)
-        # einsum, not BLAS: these are many tiny products
-        coef_r = k * np.einsum("...n,...k,kn->...", scale, powers, self._radial_tab)
-        coef_u = k * np.einsum("...n,...k,kn->...", scale, powers, self._axis_tab)
-        return coef_r, coef_u
+        self._series = _ZonalSeries([_J[n] for n in range(2, self.degree + 1)], mu, radius)
+        self._radial_axial = self._series.radial_axial
 
     @staticmethod
     def _norm(r):
@@ -119,8 +89,7 @@ class ZonalField:
         """Perturbing potential R = −Σ mu J_n Rₑⁿ / rⁿ⁺¹ P_n(s) (m²/s², a = ∇R) at ``r`` (m)."""
         r = np.asarray(r, dtype=float)
         rn = self._norm(r)
-        powers, scale = self._terms(rn, (r @ self.axis) / rn)
-        return -self.mu / rn * np.einsum("...n,...k,kn->...", scale, powers, self._p_tab)
+        return self._series.potential(rn, (r @ self.axis) / rn)
 
     def acceleration(self, r, v=None, jd_utc=None) -> np.ndarray:
         """Zonal perturbing acceleration (m/s², GCRF) at positions ``r`` (m, GCRF)."""
