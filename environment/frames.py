@@ -80,6 +80,16 @@ def _cip_xys(tt1, tt2):
     return out[..., 0], out[..., 1], out[..., 2]
 
 
+def _earth_rate(lod) -> np.ndarray:
+    """Earth rotation rate (rad/s) for an excess length of day ``lod`` (s, IERS)."""
+    return EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+
+
+def _polar_motion(xp, yp, sp=0.0) -> np.ndarray:
+    """Polar-motion matrix W (ERFA ``pom00``) for xp, yp in arcsec and the TIO locator s' (rad)."""
+    return erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, sp)
+
+
 def _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp):
     """Return (C, era, W): GCRF→CIRS matrices, Earth rotation angles, TIRS→ITRF matrices."""
     jd, tt, ut1 = _tt_ut1(jd_utc, dut1)
@@ -88,7 +98,7 @@ def _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp):
     c = erfa.c2ixys(x, y, s)
     era = erfa.era00(np.atleast_1d(ut1[0]), np.atleast_1d(ut1[1]))
     sp = erfa.sp00(np.atleast_1d(tt[0]), np.atleast_1d(tt[1]))
-    w = erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, sp)
+    w = _polar_motion(xp, yp, sp)
     w = np.broadcast_to(w, c.shape).reshape(shape + (3, 3))
     return c.reshape(shape + (3, 3)), era.reshape(shape), w
 
@@ -97,7 +107,7 @@ def _matrices(jd_utc, dut1, xp, yp, lod):
     """GCRF→ITRF matrices M and their time derivatives dM/dt (1/s), sharing one evaluation."""
     c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
     r3 = _rot3(era)
-    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    omega = _earth_rate(lod)
     # d R3(θ)/dt = ω S R3(θ), S = [[0, 1, 0], [-1, 0, 0], [0, 0, 0]]: rows 0, 1 of R3 swapped
     d = np.zeros_like(r3)
     d[..., 0, :2] = r3[..., 1, :2]
@@ -178,7 +188,7 @@ def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0
     r = as_vectors(r_gcrf, "r_gcrf")
     v = as_vectors(v_gcrf, "v_gcrf")
     c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
-    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    omega = _earth_rate(lod)
     r_t = _rotz(era, _apply(c, r))
     v_t = _rotz(era, _apply(c, v)) - _omega_cross(omega, r_t)
     return _apply(w, r_t), _apply(w, v_t)
@@ -194,7 +204,7 @@ def itrf_to_gcrf(r_itrf, v_itrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     r = as_vectors(r_itrf, "r_itrf")
     v = as_vectors(v_itrf, "v_itrf")
     c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
-    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    omega = _earth_rate(lod)
     wt = np.swapaxes(w, -1, -2)
     ct = np.swapaxes(c, -1, -2)
     r_t = _apply(wt, r)
@@ -216,11 +226,10 @@ def teme_to_itrf(r_teme, v_teme, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     r = as_vectors(r_teme, "r_teme")
     v = as_vectors(v_teme, "v_teme")
     g = _teme_to_pef(jd_utc, dut1)
-    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    omega = _earth_rate(lod)
     r_pef = _apply(g, r)
-    v_pef = _apply(g, v) - np.cross(np.array([0.0, 0.0, 1.0]) * np.asarray(omega)[..., None], r_pef)
-    w = erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, 0.0)
-    w = np.broadcast_to(w, g.shape)
+    v_pef = _apply(g, v) - _omega_cross(omega, r_pef)
+    w = np.broadcast_to(_polar_motion(xp, yp), g.shape)
     return _apply(w, r_pef), _apply(w, v_pef)
 
 
@@ -248,12 +257,11 @@ def gcrf_to_teme(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     """GCRF to TEME (m, m/s), the inverse of :func:`teme_to_gcrf`."""
     r_i, v_i = gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1, xp, yp, lod)
     g = _teme_to_pef(jd_utc, dut1)
-    w = erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, 0.0)
-    w = np.broadcast_to(w, g.shape)
+    w = np.broadcast_to(_polar_motion(xp, yp), g.shape)
     wt = np.swapaxes(w, -1, -2)
     r_pef, v_pef = _apply(wt, r_i), _apply(wt, v_i)
-    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
-    v_pef = v_pef + np.cross(np.array([0.0, 0.0, 1.0]) * np.asarray(omega)[..., None], r_pef)
+    omega = _earth_rate(lod)
+    v_pef = v_pef + _omega_cross(omega, r_pef)
     gt = np.swapaxes(g, -1, -2)
     return _apply(gt, r_pef), _apply(gt, v_pef)
 
