@@ -41,3 +41,17 @@ def check_jd(jd, name: str = "jd_utc") -> np.ndarray:
             "Julian dates are days, not seconds"
         )
     return a
+
+
+def positive(value, name: str) -> float:
+    """Return ``value`` as a float after checking it is finite and > 0.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name`` and the value if it is not a positive finite number.
+    """
+    value = float(value)
+    if not (np.isfinite(value) and value > 0.0):
+        raise ValueError(f"{name}={value!r}: expected a positive finite number")
+    return value

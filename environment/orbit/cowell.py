@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from environment._checks import as_vectors
+from environment._checks import as_vectors, positive
 from environment.constants import MU_EARTH, WGS84_A, WGS84_B
 from environment.orbit.base import DecayError, EarthOrientation, Propagator
 from environment.orbit.elements import keplerian_to_cartesian
@@ -58,13 +58,6 @@ def _height(r: np.ndarray) -> np.ndarray:
     rad = np.linalg.norm(r, axis=-1)
     s2 = (r[..., 2] / rad) ** 2
     return rad - WGS84_A * WGS84_B / np.sqrt(WGS84_B**2 * (1.0 - s2) + WGS84_A**2 * s2)
-
-
-def _positive(value, name: str) -> float:
-    value = float(value)
-    if not (np.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name}={value!r}: expected a positive finite number")
-    return value
 
 
 class CowellPropagator(Propagator):
@@ -120,9 +113,9 @@ class CowellPropagator(Propagator):
         if method not in METHODS:
             raise ValueError(f"method={method!r}: expected one of {METHODS}")
         self.method = method
-        self.rtol = _positive(rtol, "rtol")
-        self.atol = _positive(atol, "atol")
-        self.step = _positive(step, "step")
+        self.rtol = positive(rtol, "rtol")
+        self.atol = positive(atol, "atol")
+        self.step = positive(step, "step")
         self.min_altitude = float(min_altitude)
         if not np.isfinite(self.min_altitude):
             raise ValueError(f"min_altitude={min_altitude!r}: expected a finite height in m")

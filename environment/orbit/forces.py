@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from environment._checks import positive
 from environment.constants import AU, MU_MOON, MU_SUN, SOLAR_PRESSURE_1AU
 from environment.gravity import PointMass
 from environment.orbit._tables import EarthRotationTable, InterpolatedEphemeris
@@ -74,13 +75,6 @@ def _third_body_acceleration(mu: float, r, s) -> np.ndarray:
     q = np.einsum("...i,...i->...", r, r - 2.0 * s) / np.einsum("...i,...i->...", s, s)
     fq = q * (3.0 + 3.0 * q + q * q) / (1.0 + (1.0 + q) ** 1.5)
     return (-mu / dn**3)[..., None] * (r + fq[..., None] * s)
-
-
-def _positive(value, name: str) -> float:
-    value = float(value)
-    if not (np.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name}={value!r}: expected a positive finite number")
-    return value
 
 
 class ForceModel:
@@ -185,8 +179,8 @@ class Drag(ForceModel):
         if not hasattr(atmosphere, "density"):
             raise TypeError(f"atmosphere={atmosphere!r}: expected an object with density(r_gcrf, jd_utc)")
         self.atmosphere = atmosphere
-        self.cd = _positive(cd, "cd")
-        self.area_to_mass = _positive(area_to_mass, "area_to_mass")
+        self.cd = positive(cd, "cd")
+        self.area_to_mass = positive(area_to_mass, "area_to_mass")
         if relative_velocity is None:
             from environment.atmosphere import relative_velocity
         self._relative_velocity = relative_velocity
@@ -233,8 +227,8 @@ class SolarRadiationPressure(ForceModel):
                  sun_position=None, illumination=None):
         if shadow not in ("conical", "cylindrical", None):
             raise ValueError(f"shadow={shadow!r}: expected 'conical', 'cylindrical' or None")
-        self.cr = _positive(cr, "cr")
-        self.area_to_mass = _positive(area_to_mass, "area_to_mass")
+        self.cr = positive(cr, "cr")
+        self.area_to_mass = positive(area_to_mass, "area_to_mass")
         self.shadow = shadow
         if sun_position is None:
             sun_position = _tabulated("sun")
@@ -288,7 +282,7 @@ class ThirdBody(ForceModel):
             raise ValueError(f"body={body!r}: expected 'sun' or 'moon'")
         self.body = body
         default = MU_SUN if body == "sun" else MU_MOON
-        self.mu = _positive(default if mu is None else mu, "mu")
+        self.mu = positive(default if mu is None else mu, "mu")
         self._position = _tabulated(body) if position is None else position
 
     def __repr__(self) -> str:
