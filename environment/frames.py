@@ -181,6 +181,15 @@ def _omega_cross(omega, r) -> np.ndarray:
 def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     """Position and velocity from GCRF to ITRF (m, m/s), the velocity relative to the Earth.
 
+    Parameters
+    ----------
+    r_gcrf, v_gcrf : array_like, shape (3,) or (N, 3)
+        Position (m) and velocity (m/s) in GCRF.
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC, within 1900–2100.
+    dut1, xp, yp, lod : float or array_like
+        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
+
     Returns
     -------
     r_itrf, v_itrf : numpy.ndarray, shape like the inputs
@@ -196,6 +205,15 @@ def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0
 
 def itrf_to_gcrf(r_itrf, v_itrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     """Position and Earth-relative velocity from ITRF to GCRF (m, m/s).
+
+    Parameters
+    ----------
+    r_itrf, v_itrf : array_like, shape (3,) or (N, 3)
+        Position (m) and velocity (m/s) in ITRF (velocity relative to the Earth).
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC, within 1900–2100.
+    dut1, xp, yp, lod : float or array_like
+        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
 
     Returns
     -------
@@ -222,6 +240,20 @@ def teme_to_itrf(r_teme, v_teme, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     """TEME (SGP4's frame) to ITRF, position and Earth-relative velocity (m, m/s).
 
     TEME → PEF by the IAU-82 GMST, PEF → ITRF by polar motion (Vallado et al. 2006).
+
+    Parameters
+    ----------
+    r_teme, v_teme : array_like, shape (3,) or (N, 3)
+        Position (m) and velocity (m/s) in TEME.
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC, within 1900–2100.
+    dut1, xp, yp, lod : float or array_like
+        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
+
+    Returns
+    -------
+    r_itrf, v_itrf : numpy.ndarray, shape like the inputs
+        Position (m) and Earth-relative velocity (m/s), ITRF.
     """
     r = as_vectors(r_teme, "r_teme")
     v = as_vectors(v_teme, "v_teme")
@@ -247,14 +279,30 @@ def teme_to_gcrf(r_teme, v_teme, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
 
     Returns
     -------
-    r_gcrf, v_gcrf : numpy.ndarray
+    r_gcrf, v_gcrf : numpy.ndarray, shape like the inputs
+        Position (m) and velocity (m/s), GCRF.
     """
     r, v = teme_to_itrf(r_teme, v_teme, jd_utc, dut1, xp, yp, lod)
     return itrf_to_gcrf(r, v, jd_utc, dut1, xp, yp, lod)
 
 
 def gcrf_to_teme(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
-    """GCRF to TEME (m, m/s), the inverse of :func:`teme_to_gcrf`."""
+    """GCRF to TEME (m, m/s), the inverse of :func:`teme_to_gcrf`.
+
+    Parameters
+    ----------
+    r_gcrf, v_gcrf : array_like, shape (3,) or (N, 3)
+        Position (m) and velocity (m/s) in GCRF.
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC, within 1900–2100.
+    dut1, xp, yp, lod : float or array_like
+        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
+
+    Returns
+    -------
+    r_teme, v_teme : numpy.ndarray, shape like the inputs
+        Position (m) and velocity (m/s), TEME.
+    """
     r_i, v_i = gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1, xp, yp, lod)
     g = _teme_to_pef(jd_utc, dut1)
     w = np.broadcast_to(_polar_motion(xp, yp), g.shape)

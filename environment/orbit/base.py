@@ -46,6 +46,7 @@ class EarthOrientation:
     lod: float = 0.0
 
     def args(self) -> tuple[float, float, float, float]:
+        """``(dut1, xp, yp, lod)`` in the order :mod:`environment.frames` takes them."""
         return self.dut1, self.xp, self.yp, self.lod
 
 

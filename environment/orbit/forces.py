@@ -81,6 +81,22 @@ class ForceModel:
     """Base class of the force models (see the module docstring for the interface)."""
 
     def acceleration(self, t, r, v, jd_utc) -> np.ndarray:  # pragma: no cover - interface
+        """Acceleration of the satellite relative to the Earth's centre.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray, shape (N,)
+            Seconds since the propagator's epoch.
+        r, v : numpy.ndarray, shape (N, 3)
+            Position (m) and velocity (m/s), GCRF.
+        jd_utc : float or numpy.ndarray, shape (N,)
+            Julian dates, UTC, of the same instants.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 3)
+            Acceleration, m/s², GCRF.
+        """
         raise NotImplementedError
 
     def partials(self, t, r, v, jd_utc) -> tuple[np.ndarray, np.ndarray]:
