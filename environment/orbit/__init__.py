@@ -95,6 +95,11 @@ def available_propagators() -> list[str]:
 _BY_CLASS = {path.partition(":")[2]: name for name, path in PROPAGATORS.items()}
 
 
+def __dir__() -> list[str]:
+    """The package's names, the lazily imported propagator classes included."""
+    return sorted(set(globals()) | set(_BY_CLASS))
+
+
 def __getattr__(attr: str):
     """Lazy access to the registered propagator classes by class name."""
     if attr in _BY_CLASS:
