@@ -55,3 +55,18 @@ def positive(value, name: str) -> float:
     if not (np.isfinite(value) and value > 0.0):
         raise ValueError(f"{name}={value!r}: expected a positive finite number")
     return value
+
+
+def check_finite(**values) -> None:
+    """Check that every keyword's value (scalar or array) is finite.
+
+    Raises
+    ------
+    ValueError
+        Naming the first keyword whose value holds a NaN or infinity, and that value.
+    """
+    for name, value in values.items():
+        a = np.asarray(value, dtype=float)
+        finite = np.isfinite(a)
+        if not np.all(finite):
+            raise ValueError(f"{name}={float(a[~finite].flat[0])!r} is not finite")

@@ -229,6 +229,28 @@ def test_hyperbolic_and_parabolic_states_rejected():
         cartesian_to_keplerian(r, [100.0, 0.0, 0.0])
 
 
+@pytest.mark.parametrize("name", ["i", "raan", "argp", "nu"])
+def test_non_finite_angles_rejected_by_name(name):
+    """A NaN angle is a ValueError naming the element, never NaN positions."""
+    elements = dict(a=7.0e6, e=0.01, i=0.9, raan=0.1, argp=0.2, nu=0.3)
+    elements[name] = [0.1, np.nan]
+    with pytest.raises(ValueError, match=rf"^{name}=nan is not finite"):
+        keplerian_to_cartesian(**elements)
+    with pytest.raises(ValueError, match=r"^mean_anomaly=inf is not finite"):
+        mean_to_true(np.inf, 0.1)
+    with pytest.raises(ValueError, match=r"^mean_anomaly=nan is not finite"):
+        keplerian_to_equinoctial(7.0e6, 0.01, 0.9, 0.1, 0.2, np.nan)
+    with pytest.raises(ValueError, match=r"^mu=nan"):
+        keplerian_to_cartesian(7.0e6, 0.01, 0.9, 0.1, 0.2, 0.3, mu=np.nan)
+
+
+def test_non_finite_state_rejected():
+    with pytest.raises(ValueError, match="r: contains a NaN"):
+        cartesian_to_keplerian([np.nan, 0.0, 0.0], [0.0, 7.5e3, 0.0])
+    with pytest.raises(ValueError, match="v: contains a NaN"):
+        cartesian_to_equinoctial([7.0e6, 0.0, 0.0], [0.0, np.inf, 0.0])
+
+
 @settings(max_examples=300, deadline=None)
 @given(
     st.floats(6.5e6, 5e7),

@@ -19,6 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from environment._checks import as_vectors, check_finite, positive
 from environment.constants import MU_EARTH
 
 __all__ = [
@@ -90,10 +91,11 @@ def solve_kepler(mean_anomaly, e, tol: float = 1e-13, max_iter: int = 50) -> np.
     Raises
     ------
     ValueError
-        For e outside [0, 1), or if the iteration does not converge (which it does not fail
-        to do for finite input).
+        For e outside [0, 1) or a non-finite mean anomaly (naming the value), or if the
+        iteration does not converge (which it does not fail to do for finite input).
     """
     _check_ellipse(e=e)
+    check_finite(mean_anomaly=mean_anomaly)
     m = np.asarray(mean_anomaly, dtype=float)
     e = np.asarray(e, dtype=float)
     m_red = np.remainder(m + np.pi, TWO_PI) - np.pi
@@ -109,7 +111,7 @@ def solve_kepler(mean_anomaly, e, tol: float = 1e-13, max_iter: int = 50) -> np.
         if np.all(np.abs(step) < tol):
             break
     else:
-        raise ValueError("solve_kepler: no convergence (non-finite mean anomaly?)")
+        raise ValueError(f"solve_kepler: no convergence in {max_iter} iterations")
     return big_e + (m - m_red)
 
 
@@ -187,8 +189,15 @@ def keplerian_to_cartesian(a, e, i, raan, argp, nu, mu: float = MU_EARTH):
     Returns
     -------
     r, v : numpy.ndarray, shape (..., 3)
+
+    Raises
+    ------
+    ValueError
+        For a ≤ 0, e outside [0, 1), a non-finite angle or a non-positive mu (naming it).
     """
     _check_ellipse(a, e)
+    check_finite(i=i, raan=raan, argp=argp, nu=nu)
+    mu = positive(mu, "mu")
     a, e, i, raan, argp, nu = np.broadcast_arrays(
         *(np.asarray(x, dtype=float) for x in (a, e, i, raan, argp, nu))
     )
@@ -212,10 +221,12 @@ def cartesian_to_keplerian(r, v, mu: float = MU_EARTH) -> KeplerianElements:
     Raises
     ------
     ValueError
-        For a parabolic or hyperbolic state (specific energy ≥ 0), naming e.
+        For a parabolic or hyperbolic state (specific energy ≥ 0), naming e; for a
+        non-finite position or velocity or a non-positive mu.
     """
-    r = np.asarray(r, dtype=float)
-    v = np.asarray(v, dtype=float)
+    r = as_vectors(r, "r")
+    v = as_vectors(v, "v")
+    mu = positive(mu, "mu")
     rn = np.linalg.norm(r, axis=-1)
     vn2 = np.einsum("...i,...i->...", v, v)
     h = np.cross(r, v)
@@ -255,6 +266,7 @@ def cartesian_to_keplerian(r, v, mu: float = MU_EARTH) -> KeplerianElements:
 def keplerian_to_equinoctial(a, e, i, raan, argp, mean_anomaly) -> EquinoctialElements:
     """Equinoctial elements (direct, I = +1) from Keplerian ones with the *mean* anomaly."""
     _check_ellipse(a, e)
+    check_finite(i=i, raan=raan, argp=argp, mean_anomaly=mean_anomaly)
     if np.any(np.asarray(i) >= np.pi - 1e-10):
         raise ValueError("keplerian_to_equinoctial: retrograde equatorial orbit (i = 180 deg) is singular")
     lon_peri = np.asarray(argp) + np.asarray(raan)
