@@ -191,6 +191,8 @@ class HarrisPriester:
         if not (np.isfinite(n) and n > 0.0):
             raise ValueError(f"n={n!r}: the bulge exponent must be positive (2 to 6)")
         self.n = n
+        if not np.isfinite(float(lag_deg)):
+            raise ValueError(f"lag_deg={lag_deg!r}: the bulge lag must be a finite angle in degrees")
         self.lag = np.radians(float(lag_deg))
         tab = _HP_TABLE if table is None else np.asarray(table, dtype=float)
         if tab.ndim != 2 or tab.shape[1] != 3 or tab.shape[0] < 2:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import erfa
 import numpy as np
 
-from environment._checks import as_vectors, check_jd
+from environment._checks import as_vectors, check_finite, check_jd
 from environment._grid import sample_or_interpolate
 from environment.constants import (
     EARTH_ROTATION_RATE,
@@ -59,6 +59,7 @@ _ARCSEC = np.pi / (180.0 * 3600.0)
 def _tt_ut1(jd_utc, dut1):
     """Two-part TT and UT1 Julian dates from UTC ones."""
     jd = check_jd(jd_utc)
+    check_finite(dut1=dut1)
     u1, u2 = _split(jd)
     a1, a2 = utc_to_tai_2(u1, u2)
     tt = (a1, a2 + TT_MINUS_TAI / SECONDS_PER_DAY)
@@ -82,11 +83,13 @@ def _cip_xys(tt1, tt2):
 
 def _earth_rate(lod) -> np.ndarray:
     """Earth rotation rate (rad/s) for an excess length of day ``lod`` (s, IERS)."""
+    check_finite(lod=lod)
     return EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
 
 
 def _polar_motion(xp, yp, sp=0.0) -> np.ndarray:
     """Polar-motion matrix W (ERFA ``pom00``) for xp, yp in arcsec and the TIO locator s' (rad)."""
+    check_finite(xp=xp, yp=yp)
     return erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, sp)
 
 
@@ -373,8 +376,10 @@ def geodetic_to_itrf(lat, lon, h):
     Raises
     ------
     ValueError
-        If a latitude lies outside [-π/2, π/2] (the message gives it in degrees).
+        If a latitude lies outside [-π/2, π/2] (the message gives it in degrees), or a
+        longitude or height is not finite.
     """
+    check_finite(lon=lon, h=h)
     lat = np.asarray(lat, dtype=float)
     lon = np.asarray(lon, dtype=float)
     h = np.asarray(h, dtype=float)

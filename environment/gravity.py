@@ -308,8 +308,8 @@ class ZonalGravity(_EarthGravity):
         j = np.asarray(j, dtype=float)
         if j.shape != (degree - 1,) or not np.all(np.isfinite(j)):
             raise ValueError(f"j={j!r}: expected {degree - 1} finite values J_2..J_{degree}")
-        if not (mu > 0 and radius > 0):
-            raise ValueError(f"mu={mu!r}, radius={radius!r}: expected positive values")
+        if not (0 < mu < np.inf and 0 < radius < np.inf):
+            raise ValueError(f"mu={mu!r}, radius={radius!r}: expected positive finite values")
         self.degree, self.mu, self.radius, self.j = degree, float(mu), float(radius), j
         self._series = _ZonalSeries(j, mu, radius)
         pp = np.polynomial.polynomial

@@ -205,6 +205,9 @@ class Epoch:
     def jd_tai_2(self, t=0.0) -> tuple[np.ndarray, np.ndarray]:
         """TAI Julian date of ``t`` seconds after the epoch, as (jd1, jd2) with jd1 + jd2 = JD."""
         t = np.asarray(t, dtype=float)
+        finite = np.isfinite(t)
+        if not np.all(finite):
+            raise ValueError(f"t={float(t[~finite].flat[0])!r}: seconds since the epoch must be finite")
         return np.broadcast_to(self._tai1, t.shape).copy(), self._tai2 + t / SECONDS_PER_DAY
 
     def jd_utc_2(self, t=0.0) -> tuple[np.ndarray, np.ndarray]:

@@ -120,3 +120,16 @@ def test_bad_inputs_name_the_value():
         frames.lvlh_to_gcrf([7e6, 0, 0], [1.0, 0, 0])
     with pytest.raises(ValueError, match="NaN"):
         frames.teme_to_gcrf([np.nan, 0, 0], [0, 0, 0], 2451545.0)
+    # Earth-orientation values and the other geodetic coordinates: named, never NaN output
+    with pytest.raises(ValueError, match="dut1=nan"):
+        frames.gcrf_to_itrf(2451545.0, dut1=np.nan)
+    with pytest.raises(ValueError, match="yp=inf"):
+        frames.gcrf_to_itrf(2451545.0, yp=np.inf)
+    with pytest.raises(ValueError, match="lod=nan"):
+        frames.teme_to_gcrf([7e6, 0, 0], [0, 7e3, 0], 2451545.0, lod=np.nan)
+    with pytest.raises(ValueError, match="xp=nan"):
+        frames.gcrf_to_teme([7e6, 0, 0], [0, 7e3, 0], 2451545.0, xp=np.nan)
+    with pytest.raises(ValueError, match="lon=nan"):
+        frames.geodetic_to_itrf(0.1, np.nan, 0.0)
+    with pytest.raises(ValueError, match="h=inf"):
+        frames.geodetic_to_itrf(0.1, 0.2, np.inf)

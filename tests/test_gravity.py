@@ -294,6 +294,8 @@ def test_bad_inputs(tmp_path):
         PointMass().acceleration([np.nan, 0.0, 7e6])
     with pytest.raises(ValueError, match="degree=7"):
         ZonalGravity(7)
+    with pytest.raises(ValueError, match="radius=inf"):
+        ZonalGravity(2, radius=np.inf)
     c = np.zeros((3, 3))
     c[0, 0] = 1.0
     path = _write_gfc(tmp_path / "tv.gfc", c, c * 0, 3.986e14, 6.378e6, extra="gfct 2 0 1e-4 0 20050101\n")

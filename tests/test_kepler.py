@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from environment.constants import MU_EARTH, R_EARTH
-from environment.orbit import TLE, DecayError
+from environment.orbit import TLE, DecayError, EarthOrientation
 from environment.orbit.elements import keplerian_to_cartesian, mean_to_true
 from environment.orbit.kepler import KeplerPropagator
 
@@ -195,3 +195,10 @@ def test_tle_with_perigee_inside_the_earth_decays():
         prop.propagate(t)
     assert exc.value.time == t[t > t_out][0]
     assert f"no state at t={float(t[t > t_out][0])!r} s" in str(exc.value)
+
+
+def test_non_finite_earth_orientation_rejected():
+    with pytest.raises(ValueError, match="dut1=nan"):
+        EarthOrientation(dut1=float("nan"))
+    with pytest.raises(ValueError, match="lod=inf"):
+        EarthOrientation(lod=float("inf"))

@@ -80,3 +80,11 @@ def test_julian_dates_outside_1900_2100_are_rejected():
         Epoch("1850-01-01")
     with pytest.raises(TypeError):
         Epoch(12345)
+
+
+def test_non_finite_seconds_since_the_epoch_are_rejected():
+    epoch = Epoch("2024-01-01T00:00:00Z")
+    with pytest.raises(ValueError, match=r"^t=nan"):
+        epoch.jd_utc([0.0, np.nan])
+    with pytest.raises(ValueError, match=r"^t=inf"):
+        epoch.jd_tt(np.inf)

@@ -45,6 +45,12 @@ class EarthOrientation:
     yp: float = 0.0
     lod: float = 0.0
 
+    def __post_init__(self):
+        for name in ("dut1", "xp", "yp", "lod"):
+            value = getattr(self, name)
+            if not np.all(np.isfinite(value)):
+                raise ValueError(f"EarthOrientation: {name}={value!r} is not finite")
+
     def args(self) -> tuple[float, float, float, float]:
         """``(dut1, xp, yp, lod)`` in the order :mod:`environment.frames` takes them."""
         return self.dut1, self.xp, self.yp, self.lod

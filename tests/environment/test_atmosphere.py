@@ -158,6 +158,8 @@ def test_harris_priester_limits():
         model.density(_gcrf_at_height(u, np.array([99.0e3]), JD), JD)
     with pytest.raises(ValueError, match="n="):
         HarrisPriester(n=0)
+    with pytest.raises(ValueError, match="lag_deg=nan"):
+        HarrisPriester(lag_deg=float("nan"))
     with pytest.raises(ValueError, match="table"):
         HarrisPriester(table=[[100, 1.0, 2.0], [90, 0.5, 1.0]])
     with pytest.raises(ValueError, match="table"):
