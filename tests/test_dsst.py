@@ -118,7 +118,7 @@ def test_third_body_battin_form_equals_direct_formula():
     r = np.array([[7.0e6, 1.0e5, -2.0e5], [-3.0e6, 6.0e6, 1.0e6]])
     d = s - r
     direct = c.MU_SUN * (d / np.linalg.norm(d, axis=1)[:, None] ** 3 - s / np.linalg.norm(s) ** 3)
-    np.testing.assert_allclose(body.acceleration(r, None, 2451545.0), direct, rtol=1e-9)
+    np.testing.assert_allclose(body.acceleration(r, 2451545.0), direct, rtol=1e-9)
 
 
 def test_third_body_potential_gradient_is_acceleration():
@@ -132,7 +132,7 @@ def test_third_body_potential_gradient_is_acceleration():
         h = 1e3  # the potential is nearly quadratic in r: large steps, small rounding
         grad = np.stack([(body.potential(r + h * e, s) - body.potential(r - h * e, s)) / (2 * h)
                          for e in np.eye(3)], -1)
-        acc = body.acceleration(r, None, None, body_position=s)
+        acc = body.acceleration(r, body_position=s)
         np.testing.assert_allclose(grad, acc, rtol=0, atol=1e-6 * np.abs(acc).max())
 
 
@@ -398,7 +398,7 @@ def test_third_body_averaging_follows_numerical_reference():
     r0, v0 = prop.propagate(0.0)
     jd0 = prop.epoch.jd_utc(0.0)
     t = np.linspace(0, 5 * 86400.0, 400)
-    ref = _reference(r0, v0, t, lambda r, tt: moon.acceleration(r, None, jd0 + tt / 86400.0))
+    ref = _reference(r0, v0, t, lambda r, tt: moon.acceleration(r, jd0 + tt / 86400.0))
     err = np.linalg.norm(prop.propagate(t)[0] - ref(t)[:3].T, axis=1).max()
     kepler = DSSTPropagator(y0, epoch, zonal_degree=0)
     err_kepler = np.linalg.norm(kepler.propagate(t)[0] - ref(t)[:3].T, axis=1).max()

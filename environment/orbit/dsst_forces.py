@@ -91,7 +91,7 @@ class ZonalField:
         rn = self._norm(r)
         return self._series.potential(rn, (r @ self.axis) / rn)
 
-    def acceleration(self, r, v=None, jd_utc=None) -> np.ndarray:
+    def acceleration(self, r) -> np.ndarray:
         """Zonal perturbing acceleration (m/s², GCRF) at positions ``r`` (m, GCRF)."""
         r = np.asarray(r, dtype=float)
         rn = self._norm(r)
@@ -154,7 +154,7 @@ class ThirdBody:
         table of :class:`environment.orbit.forces.ThirdBody`)."""
         return cls(c.MU_MOON, _tabulated("moon"), "Moon")
 
-    def acceleration(self, r, v, jd_utc, body_position=None) -> np.ndarray:
+    def acceleration(self, r, jd_utc=None, body_position=None) -> np.ndarray:
         """Third-body perturbation (m/s², GCRF) on satellites at ``r`` (m, GCRF).
 
         ``body_position`` (m, GCRF, broadcastable to ``r``) overrides ``position(jd_utc)``.

@@ -181,7 +181,7 @@ class DSSTModel:
         jd = self.epoch.jd_utc(np.asarray(t, dtype=float))
         for body in self.third_bodies:
             s = np.asarray(body.position(jd), dtype=float)[..., None, :]
-            acc += body.acceleration(r, None, None, body_position=s)
+            acc += body.acceleration(r, body_position=s)
         return acc
 
     def _sample(self, y, t, zonal_only: bool):

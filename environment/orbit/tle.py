@@ -29,10 +29,6 @@ def checksum(line: str) -> int:
     return sum(int(c) if c.isdigit() else 1 if c == "-" else 0 for c in line[:68]) % 10
 
 
-def _field(line: str, lineno: int, c0: int, c1: int, name: str) -> str:
-    return line[c0 - 1 : c1]
-
-
 def _number(text: str, lineno: int, c0: int, c1: int, name: str, kind=float):
     s = text.strip()
     try:
@@ -48,7 +44,7 @@ def _number(text: str, lineno: int, c0: int, c1: int, name: str, kind=float):
 
 def _implied_decimal(line: str, lineno: int, c0: int, c1: int, name: str) -> float:
     """Fields like ' 12345-3' meaning 0.12345e-3 (sign, mantissa, signed exponent)."""
-    text = _field(line, lineno, c0, c1, name)
+    text = line[c0 - 1 : c1]
     s = text.strip()
     if s in ("", "0", "00000-0", "00000+0", "-00000-0", "+00000-0", "00000 0"):
         return 0.0
