@@ -159,7 +159,6 @@ def test_interpolated_sample_matches_exact():
 
 def test_albedo_sources_equal_albedo_model():
     """Projected point sources equal environment.albedo.Albedo.irradiance on random normals (1e-9 rel)."""
-    pytest.importorskip("environment.albedo")
     t, r, v = trajectory(8)
     cfg = EnvironmentConfig(atmosphere="none", albedo_resolution=5.0)
     env = environment_sample(t, r, v, EPOCH, cfg)

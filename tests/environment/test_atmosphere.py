@@ -178,9 +178,15 @@ def test_harris_priester_custom_table():
 
 
 # --------------------------------------------------------------------- NRLMSIS ---------
-pymsis = pytest.importorskip("pymsis")
+# pymsis is an optional extra: only the tests that need it are skipped without it
+try:
+    import pymsis
+except ImportError:  # pragma: no cover - depends on the installation
+    pymsis = None
+needs_pymsis = pytest.mark.skipif(pymsis is None, reason="pymsis (leosim[msis]) is not installed")
 
 
+@needs_pymsis
 @pytest.mark.parametrize("version", [2.1, 2.0, 0])
 def test_nrlmsis_against_direct_pymsis(version):
     """leosim's NRLMSIS from GCRF positions equals pymsis.calculate at the same geodetic
@@ -205,6 +211,7 @@ def test_nrlmsis_against_direct_pymsis(version):
     np.testing.assert_allclose(rho, ref, rtol=1e-6)
 
 
+@needs_pymsis
 def test_nrlmsis_scalar_indices_and_shapes():
     r = _gcrf_from_geodetic(0.3, 1.0, 400e3, JD)
     model = NRLMSIS()
@@ -213,6 +220,7 @@ def test_nrlmsis_scalar_indices_and_shapes():
     assert 1e-13 < model.density(r, JD) < 1e-10  # 400 km, F10.7 = 150
 
 
+@needs_pymsis
 def test_nrlmsis_bad_inputs(monkeypatch):
     with pytest.raises(ValueError, match="version"):
         NRLMSIS(version=1.0)
@@ -229,7 +237,7 @@ def test_nrlmsis_bad_inputs(monkeypatch):
 
 
 # ----------------------------------------------------------------- all models -----------
-MODELS = [Exponential(), HarrisPriester(n=2), HarrisPriester(n=6), NRLMSIS()]
+MODELS = [Exponential(), HarrisPriester(n=2), HarrisPriester(n=6)] + ([NRLMSIS()] if pymsis else [])
 
 
 @pytest.mark.parametrize("model", MODELS, ids=repr)
@@ -295,6 +303,7 @@ def test_relative_velocity_against_earth_fixed_velocity():
 
 
 # ----------------------------------------------- cross-checks against NRLMSIS 2.1 -------
+@needs_pymsis
 def test_simple_models_agree_with_nrlmsis_in_the_mean():
     """Globally averaged density at F10.7 = F10.7a = 150, Ap = 4 (equinox 2024): the
     mean-activity Harris–Priester and Vallado tables lie within a factor 3 of NRLMSIS 2.1
@@ -312,6 +321,7 @@ def test_simple_models_agree_with_nrlmsis_in_the_mean():
         assert 1 / 3 < exp.density(r, JD).mean() / ref < 3
 
 
+@needs_pymsis
 @pytest.mark.parametrize("jd", [2460390.25, 2460482.0, 2460300.6])  # equinox, both solstices
 def test_bulge_apex_lag_matches_nrlmsis(jd):
     """Around the circle of the Sun's declination at 400 km, NRLMSIS 2.1 peaks 30°–45° east
