@@ -132,3 +132,15 @@ def test_gate_recovers_after_repeated_rejections():
     accepted = [f.update_magnetometer(d["b_body"][0], d["b_ref"][0], SIG_MAG).accepted for _ in range(6)]
     assert accepted == [False] * 5 + [True]
     assert f.gate.rejected["mag"] == 5 and f.gate.forced["mag"] == 1
+
+
+def test_covariance_ok_detects_lost_positive_definiteness():
+    f = MEKF([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U))
+    assert f.covariance_ok()
+    f.propagate([0.0, 0.0, 0.01], 1.0)
+    assert f.covariance_ok()
+    f.P = f.P.copy()
+    f.P[0, 0] = -1e-9  # an indefinite matrix
+    assert not f.covariance_ok()
+    f.P = np.full((6, 6), np.nan)
+    assert not f.covariance_ok()
