@@ -1,12 +1,14 @@
 """Conservative perturbations in the form the DSST averaging needs: zonal field, third bodies.
 
 Both give the *perturbing* acceleration (no central ``mu / r²`` term) in GCRF, m/s², for
-positions of any shape (..., 3) — the quadrature nodes of many mean orbits at once. They
-differ from environment.gravity.ZonalGravity and environment.orbit.forces.ThirdBody (the
-Cowell models) in what the averaging requires: the zonal field is about a fixed axis given
-in GCRF (no Earth rotation inside a revolution) and has no central term, and the third body
-is evaluated at a position given by the caller (held at the mean-element time) and has a
-potential (for the energy integral of the mean semi-major axis). The Sun and Moon positions
+positions of any shape (..., 3) — the quadrature nodes of many mean orbits at once. The
+arithmetic is shared with the Cowell models (the zonal series of
+environment.gravity.ZonalGravity, the third-body acceleration of
+environment.orbit.forces.ThirdBody); the classes here add what the averaging requires: the
+zonal field is about a fixed axis given in GCRF (no Earth rotation inside a revolution) with
+an in-plane fast path and no input checks on the hot path, and the third body is evaluated
+at a position given by the caller (held at the mean-element time) and has a potential (for
+the energy integral of the mean semi-major axis). The Sun and Moon positions
 come from environment.ephemeris through the interpolated tables of
 environment.orbit._tables, as for the Cowell force models. Drag is taken from
 environment.orbit.forces.Drag directly.
