@@ -156,7 +156,20 @@ def gcrf_to_itrf_rate(jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0) -> np.ndarray:
     """Time derivative dM/dt (1/s) of :func:`gcrf_to_itrf`, from the Earth's rotation.
 
     The slow precession-nutation and polar-motion rates (< 1e-11 rad/s) are neglected.
-    ``lod`` is the excess length of day in seconds (IERS), which scales the rotation rate.
+
+    Parameters
+    ----------
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC, within 1900–2100.
+    dut1, xp, yp : float or array_like
+        UT1 − UTC (s) and polar motion (arcsec), as for :func:`gcrf_to_itrf`.
+    lod : float or array_like
+        Excess length of day, s (IERS), which scales the rotation rate.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+        ``dM/dt`` with ``v_itrf = M v_gcrf + (dM/dt) r_gcrf``.
     """
     return _matrices(jd_utc, dut1, xp, yp, lod)[1]
 
@@ -372,6 +385,18 @@ def gcrf_to_geodetic(r_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0):
 
 def geodetic_to_itrf(lat, lon, h):
     """ITRF positions (m) from WGS-84 geodetic latitude (rad), east longitude (rad), height (m).
+
+    Parameters
+    ----------
+    lat, lon : float or array_like, shape (N,)
+        Geodetic latitude in [-π/2, π/2] and east longitude, rad.
+    h : float or array_like, shape (N,)
+        Height above the WGS-84 ellipsoid, m.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,) or (N, 3)
+        Positions, m, ITRF.
 
     Raises
     ------

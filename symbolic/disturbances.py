@@ -151,6 +151,20 @@ def solar_radiation_pressure(
     ``P = ν · P_1AU · (1 AU / d)²`` with ``P_1AU = Φ/c`` (:data:`SOLAR_PRESSURE_1AU`),
     illumination fraction ``ν`` and Sun distance ``d`` (AU).
 
+    Parameters
+    ----------
+    q : 4-vector
+        Attitude, body → GCRF.
+    s_gcrf : 3-vector
+        Unit vector spacecraft → Sun, GCRF.
+    nu : scalar
+        Illumination fraction, 0 (umbra) … 1 (full Sun).
+    sun_distance_au : scalar
+        Spacecraft–Sun distance, AU.
+    facets : sequence of Facet
+    smooth, width
+        Smooth positive part, see :func:`positive_part`.
+
     Returns
     -------
     (force_b, torque_b) : casadi 3-vectors, N and N·m, body axes.
