@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from environment import frames
-from environment._checks import as_vectors
+from environment._checks import as_vectors, positive
 from environment.constants import MU_EARTH, R_EARTH
 from environment.orbit.base import DecayError, EarthOrientation, Propagator
 from environment.orbit.elements import (
@@ -71,8 +71,7 @@ class KeplerPropagator(Propagator):
         v0 = as_vectors(v0, "v0")
         if r0.shape != (3,) or v0.shape != (3,):
             raise ValueError(f"r0, v0: expected shape (3,), got {r0.shape} and {v0.shape}")
-        if not (np.isfinite(mu) and mu > 0.0):
-            raise ValueError(f"mu={mu!r} m^3/s^2 must be positive")
+        mu = positive(mu, "mu")
         r_norm = float(np.linalg.norm(r0))
         if r_norm < body_radius:
             raise ValueError(f"r0: |r0| = {r_norm:.1f} m is below the Earth's surface ({body_radius:.1f} m)")
