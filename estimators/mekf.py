@@ -39,6 +39,7 @@ import casadi as ca
 import numpy as np
 from filterpy.kalman import update as kalman_update
 
+from estimators._checks import covariance, gyro_step, unit_quaternion, vec3
 from estimators.gating import InnovationGate
 from symbolic.fast import FastFunction
 from symbolic.measurements import fine_sun_sensor_model, sun_sensor_cosine_model, vector_model
@@ -257,19 +258,16 @@ class MEKF:
         backend: str = "casadi",
         css_threshold: float = 0.05,
     ):
-        q = np.asarray(q0, dtype=float)
-        if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-12:
-            raise ValueError(f"q0: expected a non-zero quaternion of shape (4,), got {q0!r}")
-        self.q = q / np.linalg.norm(q)
-        self.bias = np.array(bias0, dtype=float).reshape(3)
-        self.mag_bias = np.array(mag_bias0, dtype=float).reshape(3)
+        self.q = unit_quaternion(q0, "q0")
+        self.bias = vec3(bias0, "bias0").copy()
+        self.mag_bias = vec3(mag_bias0, "mag_bias0").copy()
         self.estimate_mag_bias = bool(estimate_mag_bias)
         self.n = 9 if self.estimate_mag_bias else 6
         self.gyro = gyro
         if P0 is None:
             sig = [np.radians(10.0)] * 3 + [np.radians(0.5)] * 3 + [1e-6] * 3
             P0 = np.diag(np.square(sig[: self.n]))
-        self.P = self._checked_covariance(np.array(P0, dtype=float), "P0")
+        self.P = covariance(P0, self.n, "P0")
         self.gate = InnovationGate(gate_probability, max_rejections)
         self._vector_model = vector_model()
         self._css_model = sun_sensor_cosine_model(css_normals) if css_normals is not None else None
@@ -286,21 +284,6 @@ class MEKF:
         self._ones = {m: np.ones(m) for m in (2, 3, 4, 6, 8, 12)}
 
     # --- helpers ------------------------------------------------------------------------
-    def _checked_covariance(self, P: np.ndarray, name: str) -> np.ndarray:
-        if P.shape != (self.n, self.n):
-            raise ValueError(f"{name}: expected shape ({self.n}, {self.n}), got {P.shape}")
-        if not np.all(np.isfinite(P)):
-            raise ValueError(f"{name}: contains a NaN or infinite value")
-        P = 0.5 * (P + P.T)
-        try:
-            np.linalg.cholesky(P)
-        except np.linalg.LinAlgError:
-            eig = np.linalg.eigvalsh(P)
-            raise ValueError(
-                f"{name} is not positive definite (smallest eigenvalue {eig[0]:.3e})"
-            ) from None
-        return P
-
     @property
     def attitude_sigma(self) -> np.ndarray:
         """One-sigma attitude error about each body axis, rad."""
@@ -324,11 +307,7 @@ class MEKF:
         ValueError
             For a non-positive or non-finite ``dt`` or a non-finite rate.
         """
-        if not (dt > 0.0 and np.isfinite(dt)):
-            raise ValueError(f"propagate: dt={dt!r} must be a positive number of seconds")
-        wm = np.asarray(omega_meas, dtype=float)
-        if wm.shape != (3,) or not np.isfinite(wm).all():
-            raise ValueError(f"propagate: omega_meas={omega_meas!r} must be 3 finite rates (rad/s)")
+        wm = gyro_step(omega_meas, dt)
         q, P = self._propagate(self.q, self.bias, wm, dt, self.P.ravel(), self.gyro.arw, self.gyro.rrw)
         self.q = q.reshape(4)
         self.P = P
@@ -372,26 +351,19 @@ class MEKF:
             self.mag_bias = mb.copy()
         return UpdateResult(True, nis, dof, y)
 
-    @staticmethod
-    def _vec3(v, name: str) -> np.ndarray:
-        a = np.asarray(v, dtype=float)
-        if a.shape != (3,) or not np.isfinite(a).all():
-            raise ValueError(f"{name}: expected 3 finite values, got {v!r}")
-        return a
-
     def update_magnetometer(self, b_meas_b, b_ref_gcrf, sigma) -> UpdateResult:
         """Magnetometer update: measured field (T, body) vs the model field (T, GCRF, e.g. IGRF).
 
         ``sigma`` (T) is the noise per axis (scalar or (3,)). With ``estimate_mag_bias`` the
         prediction is ``R(q)ᵀ b_ref + b_m``.
         """
-        z = self._vec3(b_meas_b, "b_meas_b")
-        return self._apply("mag", z, self._vec3(b_ref_gcrf, "b_ref_gcrf"), sigma, 3)
+        z = vec3(b_meas_b, "b_meas_b")
+        return self._apply("mag", z, vec3(b_ref_gcrf, "b_ref_gcrf"), sigma, 3)
 
     def update_sun_vector(self, s_meas_b, s_ref_gcrf, sigma) -> UpdateResult:
         """Unit Sun-vector update (body measurement vs GCRF model); ``sigma`` per axis (-)."""
-        z = self._vec3(s_meas_b, "s_meas_b")
-        return self._apply("sun", z, self._vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, 3)
+        z = vec3(s_meas_b, "s_meas_b")
+        return self._apply("sun", z, vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, 3)
 
     def update_css(self, cosines, s_ref_gcrf, sigma, albedo=None) -> UpdateResult:
         """Coarse-sun-sensor update from normalised photodiode outputs (current / I_max).
@@ -410,7 +382,7 @@ class MEKF:
             raise ValueError(f"update_css: expected {k} finite photodiode values, got {cosines!r}")
         if albedo is not None:
             z = z - np.asarray(albedo, dtype=float).reshape(k)
-        return self._apply("css", z, self._vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, k)
+        return self._apply("css", z, vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, k)
 
     def update_fine_sun(self, angles, s_ref_gcrf, sigma) -> UpdateResult:
         """Fine-sun-sensor update from its two angles (rad); ``sigma`` rad per angle."""
@@ -419,7 +391,7 @@ class MEKF:
         z = np.asarray(angles, dtype=float)
         if z.shape != (2,) or not np.all(np.isfinite(z)):
             raise ValueError(f"update_fine_sun: expected 2 finite angles (rad), got {angles!r}")
-        return self._apply("fss", z, self._vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, 2)
+        return self._apply("fss", z, vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, 2)
 
     def update_star_tracker(self, q_meas, sigma, gate: bool = True) -> UpdateResult:
         """Star-tracker update from a measured attitude quaternion (body → GCRF).

@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints
 
+from estimators._checks import covariance, gyro_step, unit_quaternion, vec3
 from estimators.gating import InnovationGate
 from estimators.mekf import GyroNoise, UpdateResult, farrenkopf_process_noise
 from symbolic.fast import FastFunction
@@ -154,24 +155,12 @@ class UKF:
                  beta: float = 2.0, kappa: float = 0.0, gate_probability: float | None = 0.9999,
                  max_rejections: int = 5,
                  css_normals=None, css_threshold: float = 0.05):
-        q = np.asarray(q0, dtype=float)
-        if q.shape != (4,) or not np.isfinite(q).all() or np.linalg.norm(q) < 1e-12:
-            raise ValueError(f"q0: expected a non-zero quaternion of shape (4,), got {q0!r}")
-        self.q = q / np.linalg.norm(q)
-        self.bias = np.array(bias0, dtype=float).reshape(3)
+        self.q = unit_quaternion(q0, "q0")
+        self.bias = vec3(bias0, "bias0").copy()
         self.gyro = gyro
         if P0 is None:
             P0 = np.diag(np.square([np.radians(10.0)] * 3 + [np.radians(0.5)] * 3))
-        P0 = np.array(P0, dtype=float)
-        if P0.shape != (6, 6):
-            raise ValueError(f"P0: expected shape (6, 6), got {P0.shape}")
-        try:
-            np.linalg.cholesky(0.5 * (P0 + P0.T))
-        except np.linalg.LinAlgError:
-            raise ValueError(
-                f"P0 is not positive definite (smallest eigenvalue {np.linalg.eigvalsh(P0)[0]:.3e})"
-            ) from None
-        self.P = 0.5 * (P0 + P0.T)
+        self.P = covariance(P0, _N, "P0")
         self.points = MerweScaledSigmaPoints(_N, alpha=alpha, beta=beta, kappa=kappa)
         spread = float(np.sqrt(_N + self.points.alpha**2 * (_N + kappa) - _N))
         wts = (self.points.Wm, self.points.Wc, spread)
@@ -195,11 +184,7 @@ class UKF:
 
         The process noise is Farrenkopf's, as in the MEKF, added to the propagated spread.
         """
-        if not (dt > 0.0 and np.isfinite(dt)):
-            raise ValueError(f"propagate: dt={dt!r} must be a positive number of seconds")
-        wm = np.asarray(omega_meas, dtype=float)
-        if wm.shape != (3,) or not np.isfinite(wm).all():
-            raise ValueError(f"propagate: omega_meas={omega_meas!r} must be 3 finite rates (rad/s)")
+        wm = gyro_step(omega_meas, dt)
         q, beta, P = self._propagate(self.q, self.bias, self.P.ravel(), wm, dt, self.gyro.arw, self.gyro.rrw)
         if not np.isfinite(P).all():
             raise ValueError("UKF covariance is not positive definite (Cholesky failed)")
@@ -221,21 +206,14 @@ class UKF:
         self.q, self.bias, self.P = q.copy(), beta.copy(), P.copy()
         return UpdateResult(True, nis, dof, innov.copy())
 
-    @staticmethod
-    def _vec3(v, name: str) -> np.ndarray:
-        a = np.asarray(v, dtype=float)
-        if a.shape != (3,) or not np.isfinite(a).all():
-            raise ValueError(f"{name}: expected 3 finite values, got {v!r}")
-        return a
-
     def update_magnetometer(self, b_meas_b, b_ref_gcrf, sigma) -> UpdateResult:
         """Magnetometer update (T, body measurement vs GCRF model field); ``sigma`` T per axis."""
-        z, ref = self._vec3(b_meas_b, "b_meas_b"), self._vec3(b_ref_gcrf, "b_ref_gcrf")
+        z, ref = vec3(b_meas_b, "b_meas_b"), vec3(b_ref_gcrf, "b_ref_gcrf")
         return self._update("mag", "vector", z, ref, sigma)
 
     def update_sun_vector(self, s_meas_b, s_ref_gcrf, sigma) -> UpdateResult:
         """Unit Sun-vector update; ``sigma`` per axis (-)."""
-        z, ref = self._vec3(s_meas_b, "s_meas_b"), self._vec3(s_ref_gcrf, "s_ref_gcrf")
+        z, ref = vec3(s_meas_b, "s_meas_b"), vec3(s_ref_gcrf, "s_ref_gcrf")
         return self._update("sun", "vector", z, ref, sigma)
 
     def update_css(self, cosines, s_ref_gcrf, sigma, albedo=None) -> UpdateResult:
@@ -249,4 +227,4 @@ class UKF:
         use = z > self.css_threshold
         if not use.any():
             return UpdateResult(False, 0.0, 0, np.zeros(0))
-        return self._update("css", "css", z, self._vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, use=use)
+        return self._update("css", "css", z, vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, use=use)

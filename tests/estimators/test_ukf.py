@@ -77,3 +77,11 @@ def test_ukf_bad_inputs():
         f.update_css(np.ones(6), [1, 0, 0], 0.01)
     with pytest.raises(ValueError, match="dt"):
         f.propagate([0, 0, 0], -1.0)
+    # the same checks as the MEKF's (estimators._checks): NaN covariance and bias are named
+    for cls in (UKF, MEKF):
+        with pytest.raises(ValueError, match="P0: contains a NaN"):
+            cls([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U), P0=np.full((6, 6), np.nan))
+        with pytest.raises(ValueError, match="bias0: expected 3 finite values"):
+            cls([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U), bias0=[0.0, np.nan, 0.0])
+        with pytest.raises(ValueError, match="q0: expected a non-zero quaternion"):
+            cls([0, 0, 0, 0], GyroNoise(SIG_V, SIG_U))
