@@ -300,7 +300,7 @@ class ZonalGravity(_EarthGravity):
     _min_radius = 1.0
 
     def __init__(self, degree: int = 6, mu: float = EGM96_GM, radius: float = EGM96_R, j=None):
-        if isinstance(degree, bool) or int(degree) != degree or not 2 <= degree <= 6:
+        if isinstance(degree, bool) or not 2 <= degree <= 6 or int(degree) != degree:
             raise ValueError(f"degree={degree!r}: ZonalGravity supports degrees 2..6")
         degree = int(degree)
         if j is None:
@@ -581,7 +581,7 @@ class GravityField(_EarthGravity):
         degree = nmax if degree is None else degree
         order = degree if order is None else order
         for label, val in (("degree", degree), ("order", order)):
-            if isinstance(val, bool) or int(val) != val or val < 0:
+            if isinstance(val, bool) or not 0 <= val < np.inf or int(val) != val:
                 raise ValueError(f"{label}={val!r}: expected a non-negative integer")
         degree, order = int(degree), int(order)
         if degree > nmax:

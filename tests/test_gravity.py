@@ -296,6 +296,10 @@ def test_bad_inputs(tmp_path):
         ZonalGravity(7)
     with pytest.raises(ValueError, match="radius=inf"):
         ZonalGravity(2, radius=np.inf)
+    with pytest.raises(ValueError, match="degree=nan"):
+        ZonalGravity(np.nan)
+    with pytest.raises(ValueError, match="order=nan"):
+        GravityField("EGM96", degree=4, order=np.nan)
     c = np.zeros((3, 3))
     c[0, 0] = 1.0
     path = _write_gfc(tmp_path / "tv.gfc", c, c * 0, 3.986e14, 6.378e6, extra="gfct 2 0 1e-4 0 20050101\n")
