@@ -26,7 +26,7 @@ from __future__ import annotations
 import erfa
 import numpy as np
 
-from environment._checks import as_vectors, check_jd
+from environment._checks import as_vectors, check_finite, check_jd
 from environment._grid import sample_or_interpolate
 from environment.constants import (
     EARTH_ROTATION_RATE,
@@ -46,6 +46,7 @@ __all__ = [
     "gcrf_to_teme",
     "teme_to_itrf",
     "itrf_to_geodetic",
+    "gcrf_to_geodetic",
     "geodetic_to_itrf",
     "lvlh_to_gcrf",
 ]
@@ -58,6 +59,7 @@ _ARCSEC = np.pi / (180.0 * 3600.0)
 def _tt_ut1(jd_utc, dut1):
     """Two-part TT and UT1 Julian dates from UTC ones."""
     jd = check_jd(jd_utc)
+    check_finite(dut1=dut1)
     u1, u2 = _split(jd)
     a1, a2 = utc_to_tai_2(u1, u2)
     tt = (a1, a2 + TT_MINUS_TAI / SECONDS_PER_DAY)
@@ -79,6 +81,18 @@ def _cip_xys(tt1, tt2):
     return out[..., 0], out[..., 1], out[..., 2]
 
 
+def _earth_rate(lod) -> np.ndarray:
+    """Earth rotation rate (rad/s) for an excess length of day ``lod`` (s, IERS)."""
+    check_finite(lod=lod)
+    return EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+
+
+def _polar_motion(xp, yp, sp=0.0) -> np.ndarray:
+    """Polar-motion matrix W (ERFA ``pom00``) for xp, yp in arcsec and the TIO locator s' (rad)."""
+    check_finite(xp=xp, yp=yp)
+    return erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, sp)
+
+
 def _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp):
     """Return (C, era, W): GCRF→CIRS matrices, Earth rotation angles, TIRS→ITRF matrices."""
     jd, tt, ut1 = _tt_ut1(jd_utc, dut1)
@@ -87,7 +101,7 @@ def _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp):
     c = erfa.c2ixys(x, y, s)
     era = erfa.era00(np.atleast_1d(ut1[0]), np.atleast_1d(ut1[1]))
     sp = erfa.sp00(np.atleast_1d(tt[0]), np.atleast_1d(tt[1]))
-    w = erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, sp)
+    w = _polar_motion(xp, yp, sp)
     w = np.broadcast_to(w, c.shape).reshape(shape + (3, 3))
     return c.reshape(shape + (3, 3)), era.reshape(shape), w
 
@@ -96,7 +110,7 @@ def _matrices(jd_utc, dut1, xp, yp, lod):
     """GCRF→ITRF matrices M and their time derivatives dM/dt (1/s), sharing one evaluation."""
     c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
     r3 = _rot3(era)
-    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    omega = _earth_rate(lod)
     # d R3(θ)/dt = ω S R3(θ), S = [[0, 1, 0], [-1, 0, 0], [0, 0, 0]]: rows 0, 1 of R3 swapped
     d = np.zeros_like(r3)
     d[..., 0, :2] = r3[..., 1, :2]
@@ -142,7 +156,20 @@ def gcrf_to_itrf_rate(jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0) -> np.ndarray:
     """Time derivative dM/dt (1/s) of :func:`gcrf_to_itrf`, from the Earth's rotation.
 
     The slow precession-nutation and polar-motion rates (< 1e-11 rad/s) are neglected.
-    ``lod`` is the excess length of day in seconds (IERS), which scales the rotation rate.
+
+    Parameters
+    ----------
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC, within 1900–2100.
+    dut1, xp, yp : float or array_like
+        UT1 − UTC (s) and polar motion (arcsec), as for :func:`gcrf_to_itrf`.
+    lod : float or array_like
+        Excess length of day, s (IERS), which scales the rotation rate.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+        ``dM/dt`` with ``v_itrf = M v_gcrf + (dM/dt) r_gcrf``.
     """
     return _matrices(jd_utc, dut1, xp, yp, lod)[1]
 
@@ -170,6 +197,15 @@ def _omega_cross(omega, r) -> np.ndarray:
 def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     """Position and velocity from GCRF to ITRF (m, m/s), the velocity relative to the Earth.
 
+    Parameters
+    ----------
+    r_gcrf, v_gcrf : array_like, shape (3,) or (N, 3)
+        Position (m) and velocity (m/s) in GCRF.
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC, within 1900–2100.
+    dut1, xp, yp, lod : float or array_like
+        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
+
     Returns
     -------
     r_itrf, v_itrf : numpy.ndarray, shape like the inputs
@@ -177,7 +213,7 @@ def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0
     r = as_vectors(r_gcrf, "r_gcrf")
     v = as_vectors(v_gcrf, "v_gcrf")
     c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
-    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    omega = _earth_rate(lod)
     r_t = _rotz(era, _apply(c, r))
     v_t = _rotz(era, _apply(c, v)) - _omega_cross(omega, r_t)
     return _apply(w, r_t), _apply(w, v_t)
@@ -186,6 +222,15 @@ def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0
 def itrf_to_gcrf(r_itrf, v_itrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     """Position and Earth-relative velocity from ITRF to GCRF (m, m/s).
 
+    Parameters
+    ----------
+    r_itrf, v_itrf : array_like, shape (3,) or (N, 3)
+        Position (m) and velocity (m/s) in ITRF (velocity relative to the Earth).
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC, within 1900–2100.
+    dut1, xp, yp, lod : float or array_like
+        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
+
     Returns
     -------
     r_gcrf, v_gcrf : numpy.ndarray, shape like the inputs
@@ -193,7 +238,7 @@ def itrf_to_gcrf(r_itrf, v_itrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     r = as_vectors(r_itrf, "r_itrf")
     v = as_vectors(v_itrf, "v_itrf")
     c, era, w = _celestial_to_terrestrial_parts(jd_utc, dut1, xp, yp)
-    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    omega = _earth_rate(lod)
     wt = np.swapaxes(w, -1, -2)
     ct = np.swapaxes(c, -1, -2)
     r_t = _apply(wt, r)
@@ -211,15 +256,28 @@ def teme_to_itrf(r_teme, v_teme, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     """TEME (SGP4's frame) to ITRF, position and Earth-relative velocity (m, m/s).
 
     TEME → PEF by the IAU-82 GMST, PEF → ITRF by polar motion (Vallado et al. 2006).
+
+    Parameters
+    ----------
+    r_teme, v_teme : array_like, shape (3,) or (N, 3)
+        Position (m) and velocity (m/s) in TEME.
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC, within 1900–2100.
+    dut1, xp, yp, lod : float or array_like
+        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
+
+    Returns
+    -------
+    r_itrf, v_itrf : numpy.ndarray, shape like the inputs
+        Position (m) and Earth-relative velocity (m/s), ITRF.
     """
     r = as_vectors(r_teme, "r_teme")
     v = as_vectors(v_teme, "v_teme")
     g = _teme_to_pef(jd_utc, dut1)
-    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
+    omega = _earth_rate(lod)
     r_pef = _apply(g, r)
-    v_pef = _apply(g, v) - np.cross(np.array([0.0, 0.0, 1.0]) * np.asarray(omega)[..., None], r_pef)
-    w = erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, 0.0)
-    w = np.broadcast_to(w, g.shape)
+    v_pef = _apply(g, v) - _omega_cross(omega, r_pef)
+    w = np.broadcast_to(_polar_motion(xp, yp), g.shape)
     return _apply(w, r_pef), _apply(w, v_pef)
 
 
@@ -237,22 +295,37 @@ def teme_to_gcrf(r_teme, v_teme, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
 
     Returns
     -------
-    r_gcrf, v_gcrf : numpy.ndarray
+    r_gcrf, v_gcrf : numpy.ndarray, shape like the inputs
+        Position (m) and velocity (m/s), GCRF.
     """
     r, v = teme_to_itrf(r_teme, v_teme, jd_utc, dut1, xp, yp, lod)
     return itrf_to_gcrf(r, v, jd_utc, dut1, xp, yp, lod)
 
 
 def gcrf_to_teme(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
-    """GCRF to TEME (m, m/s), the inverse of :func:`teme_to_gcrf`."""
+    """GCRF to TEME (m, m/s), the inverse of :func:`teme_to_gcrf`.
+
+    Parameters
+    ----------
+    r_gcrf, v_gcrf : array_like, shape (3,) or (N, 3)
+        Position (m) and velocity (m/s) in GCRF.
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC, within 1900–2100.
+    dut1, xp, yp, lod : float or array_like
+        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
+
+    Returns
+    -------
+    r_teme, v_teme : numpy.ndarray, shape like the inputs
+        Position (m) and velocity (m/s), TEME.
+    """
     r_i, v_i = gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1, xp, yp, lod)
     g = _teme_to_pef(jd_utc, dut1)
-    w = erfa.pom00(np.asarray(xp, float) * _ARCSEC, np.asarray(yp, float) * _ARCSEC, 0.0)
-    w = np.broadcast_to(w, g.shape)
+    w = np.broadcast_to(_polar_motion(xp, yp), g.shape)
     wt = np.swapaxes(w, -1, -2)
     r_pef, v_pef = _apply(wt, r_i), _apply(wt, v_i)
-    omega = EARTH_ROTATION_RATE * (1.0 - np.asarray(lod, float) / SECONDS_PER_DAY)
-    v_pef = v_pef + np.cross(np.array([0.0, 0.0, 1.0]) * np.asarray(omega)[..., None], r_pef)
+    omega = _earth_rate(lod)
+    v_pef = v_pef + _omega_cross(omega, r_pef)
     gt = np.swapaxes(g, -1, -2)
     return _apply(gt, r_pef), _apply(gt, v_pef)
 
@@ -286,14 +359,52 @@ def itrf_to_geodetic(r_itrf):
     return lat, lon, h
 
 
+def gcrf_to_geodetic(r_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0):
+    """WGS-84 geodetic latitude, longitude and height of GCRF positions.
+
+    :func:`gcrf_to_itrf` followed by :func:`itrf_to_geodetic`.
+
+    Parameters
+    ----------
+    r_gcrf : array_like, shape (3,) or (N, 3)
+        Positions, m, GCRF.
+    jd_utc : float or array_like, shape (N,)
+        Julian date(s), UTC.
+    dut1, xp, yp : float, optional
+        UT1 − UTC (s) and polar motion (arcsec); without them UT1 = UTC and no polar motion
+        (≲ 400 m along the equator).
+
+    Returns
+    -------
+    lat, lon, h : numpy.ndarray, shape (N,)
+        Geodetic latitude (rad), east longitude (rad), height above the ellipsoid (m).
+    """
+    r = as_vectors(r_gcrf, "r_gcrf")
+    return itrf_to_geodetic(_apply(gcrf_to_itrf(jd_utc, dut1, xp, yp), r))
+
+
 def geodetic_to_itrf(lat, lon, h):
     """ITRF positions (m) from WGS-84 geodetic latitude (rad), east longitude (rad), height (m).
+
+    Parameters
+    ----------
+    lat, lon : float or array_like, shape (N,)
+        Geodetic latitude in [-π/2, π/2] and east longitude, rad.
+    h : float or array_like, shape (N,)
+        Height above the WGS-84 ellipsoid, m.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,) or (N, 3)
+        Positions, m, ITRF.
 
     Raises
     ------
     ValueError
-        If a latitude lies outside [-π/2, π/2] (the message gives it in degrees).
+        If a latitude lies outside [-π/2, π/2] (the message gives it in degrees), or a
+        longitude or height is not finite.
     """
+    check_finite(lon=lon, h=h)
     lat = np.asarray(lat, dtype=float)
     lon = np.asarray(lon, dtype=float)
     h = np.asarray(h, dtype=float)

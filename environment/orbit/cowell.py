@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from environment._checks import as_vectors
+from environment._checks import as_vectors, positive
 from environment.constants import MU_EARTH, WGS84_A, WGS84_B
 from environment.orbit.base import DecayError, EarthOrientation, Propagator
 from environment.orbit.elements import keplerian_to_cartesian
@@ -58,13 +58,6 @@ def _height(r: np.ndarray) -> np.ndarray:
     rad = np.linalg.norm(r, axis=-1)
     s2 = (r[..., 2] / rad) ** 2
     return rad - WGS84_A * WGS84_B / np.sqrt(WGS84_B**2 * (1.0 - s2) + WGS84_A**2 * s2)
-
-
-def _positive(value, name: str) -> float:
-    value = float(value)
-    if not (np.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name}={value!r}: expected a positive finite number")
-    return value
 
 
 class CowellPropagator(Propagator):
@@ -120,9 +113,9 @@ class CowellPropagator(Propagator):
         if method not in METHODS:
             raise ValueError(f"method={method!r}: expected one of {METHODS}")
         self.method = method
-        self.rtol = _positive(rtol, "rtol")
-        self.atol = _positive(atol, "atol")
-        self.step = _positive(step, "step")
+        self.rtol = positive(rtol, "rtol")
+        self.atol = positive(atol, "atol")
+        self.step = positive(step, "step")
         self.min_altitude = float(min_altitude)
         if not np.isfinite(self.min_altitude):
             raise ValueError(f"min_altitude={min_altitude!r}: expected a finite height in m")
@@ -158,7 +151,8 @@ class CowellPropagator(Propagator):
         """Start from the SGP4 state (WGS-72 constants) of a TLE at its epoch, in GCRF.
 
         The TLE's mean elements are turned into an osculating state by SGP4 at t = 0
-        (Vallado et al. 2006, through the ``sgp4`` package) and rotated TEME → GCRF. B* is
+        (Vallado et al. 2006, :class:`~environment.orbit.sgp4_propagator.SGP4Propagator`)
+        and rotated TEME → GCRF. B* is
         not translated into a drag model: pass ``forces`` (default point mass).
 
         Raises
@@ -168,19 +162,10 @@ class CowellPropagator(Propagator):
         ValueError
             If SGP4 rejects the elements (the sgp4 error code is named).
         """
-        from sgp4.api import SGP4_ERRORS, WGS72, Satrec
+        from environment.orbit.sgp4_propagator import SGP4Propagator
 
-        from environment.frames import teme_to_gcrf
-        from environment.orbit.tle import TLE
-
-        if not isinstance(tle, TLE):
-            raise TypeError(f"from_tle: expected a TLE, got {type(tle).__name__}")
-        sat = Satrec.twoline2rv(tle.line1, tle.line2, WGS72)
-        err, r_km, v_kms = sat.sgp4_tsince(0.0)
-        if err != 0:
-            raise ValueError(f"from_tle: SGP4 error {err} at the TLE epoch: {SGP4_ERRORS[err]}")
         eop = eop or EarthOrientation()
-        r, v = teme_to_gcrf(np.array(r_km) * 1e3, np.array(v_kms) * 1e3, tle.epoch.jd_utc(0.0), *eop.args())
+        r, v = SGP4Propagator(tle, eop=eop).propagate(0.0)
         return cls(r, v, tle.epoch, forces=forces, eop=eop, **kwargs)
 
     # ------------------------------------------------------------------ equations of motion

@@ -1,12 +1,14 @@
 """Conservative perturbations in the form the DSST averaging needs: zonal field, third bodies.
 
 Both give the *perturbing* acceleration (no central ``mu / r²`` term) in GCRF, m/s², for
-positions of any shape (..., 3) — the quadrature nodes of many mean orbits at once. They
-differ from environment.gravity.ZonalGravity and environment.orbit.forces.ThirdBody (the
-Cowell models) in what the averaging requires: the zonal field is about a fixed axis given
-in GCRF (no Earth rotation inside a revolution) and has no central term, and the third body
-is evaluated at a position given by the caller (held at the mean-element time) and has a
-potential (for the energy integral of the mean semi-major axis). The Sun and Moon positions
+positions of any shape (..., 3) — the quadrature nodes of many mean orbits at once. The
+arithmetic is shared with the Cowell models (the zonal series of
+environment.gravity.ZonalGravity, the third-body acceleration of
+environment.orbit.forces.ThirdBody); the classes here add what the averaging requires: the
+zonal field is about a fixed axis given in GCRF (no Earth rotation inside a revolution) with
+an in-plane fast path and no input checks on the hot path, and the third body is evaluated
+at a position given by the caller (held at the mean-element time) and has a potential (for
+the energy integral of the mean semi-major axis). The Sun and Moon positions
 come from environment.ephemeris through the interpolated tables of
 environment.orbit._tables, as for the Cowell force models. Drag is taken from
 environment.orbit.forces.Drag directly.
@@ -26,11 +28,11 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from numpy.polynomial import legendre
-from numpy.polynomial import polynomial as P
 
 from environment import constants as c
 from environment.frames import gcrf_to_itrf
+from environment.gravity import _ZonalSeries
+from environment.orbit.forces import _tabulated, _third_body_acceleration
 
 __all__ = ["ZonalField", "ThirdBody", "earth_pole_gcrf"]
 
@@ -61,8 +63,9 @@ class ZonalField:
     With s = (r·u)/|r| the sine of the latitude above the equator normal to u, the
     perturbing potential is R = −Σ mu J_n Rₑⁿ / rⁿ⁺¹ P_n(s) and its gradient
     a = Σ mu J_n Rₑⁿ / rⁿ⁺² [((n + 1) P_n(s) + s P_n'(s)) r̂ − P_n'(s) u].
-    The polynomials in s, P_n, (n + 1) P_n + s P_n' and P_n', are tabulated once as power
-    series (numpy.polynomial.legendre.leg2poly), so a call costs a few matrix products.
+    The series in s is :class:`environment.gravity._ZonalSeries`, shared with
+    :class:`environment.gravity.ZonalGravity` (whose axis is ITRF z and which adds the
+    central term), so a call costs a few small contractions.
     For J2 this is −(3/2) J2 mu Rₑ²/r⁴ [(1 − 5 s²) r̂ + 2 s u] (Vallado eq. 8-32).
     """
 
@@ -77,38 +80,8 @@ class ZonalField:
         self.axis = u / np.linalg.norm(u)
         self.mu = float(mu)
         self.radius = float(radius)
-        degrees = np.arange(2, self.degree + 1)
-        self._degrees = degrees
-        self._jn = np.array([_J[n] for n in degrees])
-        width = self.degree + 1
-        # rows: degree n; columns: coefficient of s^k
-        p_tab, radial_tab, axis_tab = (np.zeros((degrees.size, width)) for _ in range(3))
-        for row, n in enumerate(degrees):
-            pn = legendre.leg2poly(np.eye(n + 1)[n])
-            dpn = P.polyder(pn)
-            p_tab[row, : n + 1] = pn
-            radial_tab[row, : n + 1] = P.polyadd((n + 1) * pn, P.polymulx(dpn))[: n + 1]
-            axis_tab[row, :n] = -dpn
-        self._p_tab, self._radial_tab, self._axis_tab = p_tab.T, radial_tab.T, axis_tab.T
-
-    def _terms(self, rn, s):
-        """Powers s^0…s^degree and J_n (Rₑ/r)ⁿ for n = 2…degree."""
-        powers = np.ones(s.shape + (self.degree + 1,))
-        powers[..., 1:] = s[..., None]
-        powers = np.cumprod(powers, axis=-1)
-        ratio = np.empty(s.shape + (self.degree - 1,))
-        ratio[...] = (self.radius / rn)[..., None]
-        scale = self._jn * np.cumprod(ratio, axis=-1) * (self.radius / rn)[..., None]
-        return powers, scale
-
-    def _radial_axial(self, rn, s):
-        """Coefficients of r̂ and u in the acceleration (m/s²)."""
-        powers, scale = self._terms(rn, s)
-        k = self.mu / (rn * rn)
-        # einsum, not BLAS: these are many tiny products
-        coef_r = k * np.einsum("...n,...k,kn->...", scale, powers, self._radial_tab)
-        coef_u = k * np.einsum("...n,...k,kn->...", scale, powers, self._axis_tab)
-        return coef_r, coef_u
+        self._series = _ZonalSeries([_J[n] for n in range(2, self.degree + 1)], mu, radius)
+        self._radial_axial = self._series.radial_axial
 
     @staticmethod
     def _norm(r):
@@ -118,10 +91,9 @@ class ZonalField:
         """Perturbing potential R = −Σ mu J_n Rₑⁿ / rⁿ⁺¹ P_n(s) (m²/s², a = ∇R) at ``r`` (m)."""
         r = np.asarray(r, dtype=float)
         rn = self._norm(r)
-        powers, scale = self._terms(rn, (r @ self.axis) / rn)
-        return -self.mu / rn * np.einsum("...n,...k,kn->...", scale, powers, self._p_tab)
+        return self._series.potential(rn, (r @ self.axis) / rn)
 
-    def acceleration(self, r, v=None, jd_utc=None) -> np.ndarray:
+    def acceleration(self, r) -> np.ndarray:
         """Zonal perturbing acceleration (m/s², GCRF) at positions ``r`` (m, GCRF)."""
         r = np.asarray(r, dtype=float)
         rn = self._norm(r)
@@ -156,10 +128,11 @@ class ThirdBody:
 
     Notes
     -----
-    a = mu_b [(s − r)/|s − r|³ − s/|s|³] evaluated as −mu_b/|s − r|³ [r + f(q) s] with
-    Battin's f(q) = q (3 + 3q + q²)/(1 + (1 + q)^{3/2}), q = r·(r − 2s)/|s|², which avoids
-    the cancellation of the two nearly equal terms. The DSST averaging holds the body at its
-    position of the mean-element time over one satellite revolution.
+    The acceleration is :func:`environment.orbit.forces._third_body_acceleration` (Battin's
+    f(q) form, free of the cancellation of the direct and indirect terms), shared with the
+    Cowell force model; this class adds the potential and a caller-given body position.
+    The DSST averaging holds the body at its position of the mean-element time over one
+    satellite revolution.
     """
 
     def __init__(self, mu: float, position: Callable, name: str = "body"):
@@ -173,32 +146,24 @@ class ThirdBody:
 
     @classmethod
     def sun(cls) -> ThirdBody:
-        """The Sun: environment.ephemeris.sun_position on 6-hour interpolation nodes."""
-        from environment.ephemeris import sun_position
-        from environment.orbit._tables import InterpolatedEphemeris
-
-        return cls(c.MU_SUN, InterpolatedEphemeris(sun_position, 0.25), "Sun")
+        """The Sun: environment.ephemeris.sun_position on 6-hour interpolation nodes (the
+        table of :class:`environment.orbit.forces.ThirdBody`)."""
+        return cls(c.MU_SUN, _tabulated("sun"), "Sun")
 
     @classmethod
     def moon(cls) -> ThirdBody:
-        """The Moon: environment.ephemeris.moon_position on 1-hour interpolation nodes."""
-        from environment.ephemeris import moon_position
-        from environment.orbit._tables import InterpolatedEphemeris
+        """The Moon: environment.ephemeris.moon_position on 1-hour interpolation nodes (the
+        table of :class:`environment.orbit.forces.ThirdBody`)."""
+        return cls(c.MU_MOON, _tabulated("moon"), "Moon")
 
-        return cls(c.MU_MOON, InterpolatedEphemeris(moon_position, 1.0 / 24.0), "Moon")
-
-    def acceleration(self, r, v, jd_utc, body_position=None) -> np.ndarray:
+    def acceleration(self, r, jd_utc=None, body_position=None) -> np.ndarray:
         """Third-body perturbation (m/s², GCRF) on satellites at ``r`` (m, GCRF).
 
         ``body_position`` (m, GCRF, broadcastable to ``r``) overrides ``position(jd_utc)``.
         """
         r = np.asarray(r, dtype=float)
         s = np.asarray(self.position(jd_utc) if body_position is None else body_position, dtype=float)
-        d = s - r
-        dn = np.linalg.norm(d, axis=-1)
-        q = np.einsum("...i,...i->...", r, r - 2.0 * s) / np.einsum("...i,...i->...", s, s)
-        fq = q * (3.0 + 3.0 * q + q * q) / (1.0 + (1.0 + q) ** 1.5)
-        return (-self.mu / dn**3)[..., None] * (r + fq[..., None] * s)
+        return _third_body_acceleration(self.mu, r, s)
 
     def potential(self, r, body_position) -> np.ndarray:
         """Tidal (perturbing) potential mu_b [1/|s − r| − 1/|s| − r·s/|s|³], m²/s², whose

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from environment._checks import positive
 from environment.constants import AU, MU_MOON, MU_SUN, SOLAR_PRESSURE_1AU
 from environment.gravity import PointMass
 from environment.orbit._tables import EarthRotationTable, InterpolatedEphemeris
@@ -48,17 +49,54 @@ def _tabulated(body: str):
     return InterpolatedEphemeris(ephemeris.moon_position, _MOON_STEP_DAYS)
 
 
-def _positive(value, name: str) -> float:
-    value = float(value)
-    if not (np.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name}={value!r}: expected a positive finite number")
-    return value
+def _third_body_acceleration(mu: float, r, s) -> np.ndarray:
+    """Acceleration (m/s²) of a satellite at ``r`` relative to the Earth from a body at ``s``.
+
+    ``a = −μ_b [(r − s)/|r − s|³ + s/|s|³]``, the direct attraction minus the body's pull on
+    the Earth, written as ``−μ_b/|s − r|³ [r + f(q) s]`` with Battin's
+    ``f(q) = q (3 + 3q + q²)/(1 + (1 + q)^{3/2})``, ``q = r·(r − 2s)/|s|²``, so that the two
+    nearly equal terms do not cancel in floating point.
+
+    Parameters
+    ----------
+    mu : float
+        Gravitational parameter of the body, m³/s².
+    r, s : numpy.ndarray, shape (..., 3), broadcastable
+        Geocentric positions of the satellite and of the body, m, same frame (GCRF).
+
+    References
+    ----------
+    Battin, R. H., *An Introduction to the Mathematics and Methods of Astrodynamics*, rev.
+    ed., 1999, §8.4 (the function f(q)).
+    Montenbruck, O. & Gill, E., *Satellite Orbits*, 2000, §3.3 (the indirect term).
+    """
+    d = s - r
+    dn = np.sqrt(np.einsum("...i,...i->...", d, d))
+    q = np.einsum("...i,...i->...", r, r - 2.0 * s) / np.einsum("...i,...i->...", s, s)
+    fq = q * (3.0 + 3.0 * q + q * q) / (1.0 + (1.0 + q) ** 1.5)
+    return (-mu / dn**3)[..., None] * (r + fq[..., None] * s)
 
 
 class ForceModel:
     """Base class of the force models (see the module docstring for the interface)."""
 
     def acceleration(self, t, r, v, jd_utc) -> np.ndarray:  # pragma: no cover - interface
+        """Acceleration of the satellite relative to the Earth's centre.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray, shape (N,)
+            Seconds since the propagator's epoch.
+        r, v : numpy.ndarray, shape (N, 3)
+            Position (m) and velocity (m/s), GCRF.
+        jd_utc : float or numpy.ndarray, shape (N,)
+            Julian dates, UTC, of the same instants.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 3)
+            Acceleration, m/s², GCRF.
+        """
         raise NotImplementedError
 
     def partials(self, t, r, v, jd_utc) -> tuple[np.ndarray, np.ndarray]:
@@ -157,8 +195,8 @@ class Drag(ForceModel):
         if not hasattr(atmosphere, "density"):
             raise TypeError(f"atmosphere={atmosphere!r}: expected an object with density(r_gcrf, jd_utc)")
         self.atmosphere = atmosphere
-        self.cd = _positive(cd, "cd")
-        self.area_to_mass = _positive(area_to_mass, "area_to_mass")
+        self.cd = positive(cd, "cd")
+        self.area_to_mass = positive(area_to_mass, "area_to_mass")
         if relative_velocity is None:
             from environment.atmosphere import relative_velocity
         self._relative_velocity = relative_velocity
@@ -205,8 +243,8 @@ class SolarRadiationPressure(ForceModel):
                  sun_position=None, illumination=None):
         if shadow not in ("conical", "cylindrical", None):
             raise ValueError(f"shadow={shadow!r}: expected 'conical', 'cylindrical' or None")
-        self.cr = _positive(cr, "cr")
-        self.area_to_mass = _positive(area_to_mass, "area_to_mass")
+        self.cr = positive(cr, "cr")
+        self.area_to_mass = positive(area_to_mass, "area_to_mass")
         self.shadow = shadow
         if sun_position is None:
             sun_position = _tabulated("sun")
@@ -234,7 +272,8 @@ class ThirdBody(ForceModel):
     """Point-mass attraction of the Sun or the Moon on the satellite, relative to the Earth.
 
     ``a = −μ_b [(r − s)/|r − s|³ + s/|s|³]`` with ``s`` the body's geocentric position: the
-    direct term minus the body's attraction on the Earth (the indirect term).
+    direct term minus the body's attraction on the Earth (the indirect term), evaluated in
+    Battin's form (:func:`_third_body_acceleration`, shared with the DSST model).
 
     Parameters
     ----------
@@ -259,25 +298,23 @@ class ThirdBody(ForceModel):
             raise ValueError(f"body={body!r}: expected 'sun' or 'moon'")
         self.body = body
         default = MU_SUN if body == "sun" else MU_MOON
-        self.mu = _positive(default if mu is None else mu, "mu")
+        self.mu = positive(default if mu is None else mu, "mu")
         self._position = _tabulated(body) if position is None else position
 
     def __repr__(self) -> str:
         return f"ThirdBody({self.body!r})"
 
     def _geometry(self, r, jd_utc):
+        """Satellite positions (N, 3) and the body's positions broadcast to them, m, GCRF."""
         r = np.atleast_2d(r)
-        s = np.broadcast_to(self._position(jd_utc), r.shape)
-        return r - s, s
+        return r, np.broadcast_to(self._position(jd_utc), r.shape)
 
     def acceleration(self, t, r, v, jd_utc) -> np.ndarray:
-        d, s = self._geometry(r, jd_utc)
-        dn = np.linalg.norm(d, axis=-1, keepdims=True)
-        sn = np.linalg.norm(s, axis=-1, keepdims=True)
-        return -self.mu * (d / dn**3 + s / sn**3)
+        return _third_body_acceleration(self.mu, *self._geometry(r, jd_utc))
 
     def partials(self, t, r, v, jd_utc) -> tuple[np.ndarray, np.ndarray]:
-        d, _ = self._geometry(r, jd_utc)
+        r, s = self._geometry(r, jd_utc)
+        d = r - s
         dn = np.linalg.norm(d, axis=-1)
         u = d / dn[:, None]
         g = self.mu / dn[:, None, None] ** 3 * (3.0 * u[:, :, None] * u[:, None, :] - np.eye(3))
