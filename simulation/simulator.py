@@ -24,10 +24,8 @@ noise of its own sample interval).
 
 from __future__ import annotations
 
-import hashlib
 import sys
 import time
-import warnings
 
 import casadi as ca
 import numpy as np
@@ -85,32 +83,12 @@ _COMPILED: dict = {}
 
 
 def compile_step_function(g: ca.Function) -> tuple[ca.Function, bool]:
-    """``g`` compiled to C (gcc, cached by the hash of its source under
-    ``symbolic.codegen.default_cache_dir()``) and loaded, and True; or ``g`` itself and
-    False (with a RuntimeWarning) when no compiler is found or compilation fails."""
-    import pathlib
-    import subprocess
+    """``g`` compiled to C and loaded, and True; or ``g`` itself and False (with a
+    RuntimeWarning) when no compiler is found or compilation fails
+    (:func:`symbolic.codegen.compile_function`, cached on disk)."""
+    from symbolic.codegen import compile_function
 
-    from symbolic.codegen import CFLAGS, _build, default_cache_dir, find_compiler
-
-    cc = find_compiler()
-    if cc is None:
-        warnings.warn("no C compiler found; the dynamics run in the CasADi virtual machine",
-                      RuntimeWarning, stacklevel=2)
-        return g, False
-    gen = ca.CodeGenerator(f"{g.name()}.c", {"with_header": False})
-    gen.add(g)
-    source = gen.dump()
-    key = hashlib.sha256("\n".join([source, cc, *CFLAGS, ca.__version__]).encode()).hexdigest()[:20]
-    lib = pathlib.Path(default_cache_dir()) / f"{g.name()}_{key}.so"
-    if not lib.exists():
-        try:
-            _build(source, lib, cc)
-        except (OSError, subprocess.CalledProcessError) as err:
-            warnings.warn(f"compiling the dynamics failed ({err}); using the CasADi virtual machine",
-                          RuntimeWarning, stacklevel=2)
-            return g, False
-    return ca.external(g.name(), str(lib)), True
+    return compile_function(g, what="the dynamics")
 
 
 def _body_vectors(q, env_row, moon):

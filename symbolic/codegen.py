@@ -119,35 +119,50 @@ def compile_model(model, dt=None, substeps: int = 1, rollout_steps: int | None =
             fns["rollout"] = _renamed(model.rollout(dt, rollout_steps, "rk4", substeps), "rollout")
     elif rollout_steps is not None:
         raise ValueError("rollout_steps needs dt")
-    fallback = CompiledModel(**_fill(fns), compiled=False, library=None, dt=dt)
+    loaded, lib = compile_functions(fns, "leosim", cache_dir, what="the model")
+    return CompiledModel(**_fill(loaded), compiled=lib is not None, library=lib, dt=dt)
+
+
+def compile_functions(fns: dict, stem: str, cache_dir=None, flags=CFLAGS, what: str = "the functions"):
+    """Generate one C file for the ``casadi.Function``s ``fns`` (name → function), compile it
+    to a shared library cached under a SHA-256 hash of the source, the compiler, the flags
+    and the CasADi version, and load the functions back with ``casadi.external``.
+
+    Returns
+    -------
+    functions : dict
+        The loaded functions by name (the same signatures), or ``fns`` unchanged when no
+        compiler is found or the compilation fails (with a ``RuntimeWarning`` naming ``what``).
+    library : pathlib.Path or None
+        The shared library, None for the fallback.
+    """
     cc = find_compiler()
     if cc is None:
-        warnings.warn(
-            "no C compiler found ($CC, gcc, cc); using the CasADi virtual machine",
-            RuntimeWarning,
-            stacklevel=2,
-        )
-        return fallback
-    gen = ca.CodeGenerator("leosim_model.c", {"with_header": False})
+        warnings.warn(f"no C compiler found ($CC, gcc, cc); {what} run in the CasADi virtual machine",
+                      RuntimeWarning, stacklevel=3)
+        return fns, None
+    gen = ca.CodeGenerator(f"{stem}.c", {"with_header": False})
     for fn in fns.values():
         gen.add(fn)
     source = gen.dump()
-    key = hashlib.sha256("\n".join([source, cc, *CFLAGS, ca.__version__]).encode()).hexdigest()[:20]
+    key = hashlib.sha256("\n".join([source, cc, *flags, ca.__version__]).encode()).hexdigest()[:20]
     cache = pathlib.Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    lib = cache / f"leosim_{key}.so"
+    lib = cache / f"{stem}_{key}.so"
     if not lib.exists():
         try:
-            _build(source, lib, cc)
+            _build(source, lib, cc, flags)
         except (OSError, subprocess.CalledProcessError) as err:
             detail = getattr(err, "stderr", "") or str(err)
-            warnings.warn(
-                f"compiling the model failed ({detail.strip()[:300]}); using the CasADi virtual machine",
-                RuntimeWarning,
-                stacklevel=2,
-            )
-            return fallback
-    loaded = {name: ca.external(name, str(lib)) for name in fns}
-    return CompiledModel(**_fill(loaded), compiled=True, library=lib, dt=dt)
+            warnings.warn(f"compiling {what} failed ({detail.strip()[:300]}); using the CasADi "
+                          "virtual machine", RuntimeWarning, stacklevel=3)
+            return fns, None
+    return {name: ca.external(name, str(lib)) for name in fns}, lib
+
+
+def compile_function(fn: ca.Function, cache_dir=None, flags=CFLAGS, what: str | None = None):
+    """``(function, compiled)``: one function through :func:`compile_functions`."""
+    loaded, lib = compile_functions({fn.name(): fn}, fn.name(), cache_dir, flags, what or fn.name())
+    return loaded[fn.name()], lib is not None
 
 
 def _renamed(fn: ca.Function, name: str) -> ca.Function:
@@ -164,7 +179,7 @@ def _fill(fns: dict) -> dict:
     }
 
 
-def _build(source: str, lib: pathlib.Path, cc: str) -> None:
+def _build(source: str, lib: pathlib.Path, cc: str, flags=CFLAGS) -> None:
     """Compile ``source`` into ``lib`` atomically (temporary file, then rename)."""
     lib.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
@@ -172,6 +187,6 @@ def _build(source: str, lib: pathlib.Path, cc: str) -> None:
         src.write_text(source)
         out = pathlib.Path(tmp) / lib.name
         subprocess.run(
-            [cc, *CFLAGS, str(src), "-o", str(out), "-lm"], check=True, capture_output=True, text=True
+            [cc, *flags, str(src), "-o", str(out), "-lm"], check=True, capture_output=True, text=True
         )
         os.replace(out, lib)
