@@ -172,3 +172,47 @@ def test_propagator_without_from_tle(tle_file, tmp_path, capsys, monkeypatch):
     assert main(["propagate", "--tle", str(tle_file), "--propagator", "plain",
                  "--out", str(tmp_path / "x.csv")]) == 2
     assert "cannot start from a TLE" in capsys.readouterr().err
+
+
+def test_cowell_and_dsst_with_force_models(tle_file, tmp_path):
+    # --forces builds the same models as the API: the files equal direct propagation
+    from environment.gravity import GravityField
+    from environment.orbit import forces
+    from environment.orbit.cowell import CowellPropagator
+    from environment.orbit.dsst import DSSTPropagator
+    from environment.orbit.force_spec import parse_force_spec
+
+    out = tmp_path / "cowell.csv"
+    assert main(["propagate", "--tle", str(tle_file), "--propagator", "cowell", "--span", "20m",
+                 "--step", "5m", "--forces", "gravity=8x8,sun,moon", "--out", str(out)]) == 0
+    _, _, data = _read_csv(out)
+    ref = CowellPropagator.from_tle(TLE.from_lines(*ORSTED), forces=[
+        forces.Gravity(GravityField("GGM03S", 8, 8)), forces.ThirdBody("sun"), forces.ThirdBody("moon")])
+    r, _ = ref.propagate(np.arange(5) * 300.0)
+    np.testing.assert_allclose(data[:, 1:4], r, atol=6e-4)
+
+    out = tmp_path / "dsst.csv"
+    assert main(["propagate", "--tle", str(tle_file), "--propagator", "dsst", "--span", "1h",
+                 "--step", "30m", "--forces", "zonal=5,drag=exponential", "--out", str(out)]) == 0
+    _, _, data = _read_csv(out)
+    r, _ = DSSTPropagator.from_tle(TLE.from_lines(*ORSTED),
+                                   **parse_force_spec("zonal=5,drag=exponential").dsst_options(2.2, 0.01)
+                                   ).propagate(np.arange(3) * 1800.0)
+    np.testing.assert_allclose(data[:, 1:4], r, atol=6e-4)
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("gravity=20", "DEGREExORDER"), ("gravity=80x80", "<= 70"), ("zonal=9", "J2..J6"),
+    ("drag=jacchia", "atmosphere"), ("tides", "unknown term 'tides'"), ("zonal=x", "not an integer"),
+])
+def test_force_spec_errors(spec, message):
+    from environment.orbit.force_spec import parse_force_spec
+
+    with pytest.raises(ValueError, match=message):
+        parse_force_spec(spec)
+
+
+def test_force_spec_refuses_what_dsst_lacks(tle_file, tmp_path, capsys):
+    assert main(["propagate", "--tle", str(tle_file), "--propagator", "dsst", "--forces", "gravity=8x8",
+                 "--out", str(tmp_path / "x.csv")]) == 2
+    assert "DSST takes zonal terms" in capsys.readouterr().err

@@ -26,6 +26,7 @@ import erfa
 import numpy as np
 
 from environment.orbit import PROPAGATORS, TLE, propagator_from_tle
+from environment.orbit.force_spec import parse_force_spec
 from environment.time import Epoch
 
 HELP = "propagate a TLE with a chosen propagator and write a GCRF ephemeris (CSV or CCSDS OEM)"
@@ -68,6 +69,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--format", default=None, choices=["csv", "oem"],
                         help="output format (default from the file suffix: .oem → oem, else csv)")
     parser.add_argument("--out", required=True, type=pathlib.Path, help="output file")
+    parser.add_argument("--forces", default="zonal=6",
+                        help="cowell/dsst force models, e.g. 'gravity=20x20,drag,srp,sun,moon' "
+                             "(terms: gravity=DxO, zonal=N, point, drag[=exponential|harris-priester|"
+                             "nrlmsis], srp, sun, moon; default zonal=6)")
+    parser.add_argument("--area-to-mass", type=float, default=0.01, help="A/m for drag and SRP, m^2/kg")
+    parser.add_argument("--cd", type=float, default=2.2, help="drag coefficient (default 2.2)")
+    parser.add_argument("--cr", type=float, default=1.5, help="radiation-pressure coefficient (default 1.5)")
 
 
 def select_tle(sets: list[TLE], sat: str | None) -> TLE:
@@ -159,7 +167,14 @@ def run(args: argparse.Namespace) -> int:
     if step <= 0.0:
         raise ValueError(f"--step {args.step!r} must be positive")
     tle = select_tle(TLE.from_file(args.tle), args.sat)
-    prop = propagator_from_tle(args.propagator, tle)
+    options = {}
+    if args.propagator in ("cowell", "dsst"):
+        spec = parse_force_spec(args.forces)
+        if args.propagator == "cowell":
+            options = {"forces": spec.cowell_forces(args.cd, args.area_to_mass, args.cr)}
+        else:
+            options = spec.dsst_options(args.cd, args.area_to_mass)
+    prop = propagator_from_tle(args.propagator, tle, **options)
     start = Epoch(args.start) if args.start else tle.epoch
     t0 = tle.epoch.seconds_until(start)
     n = int(np.floor(span / step + 1e-9)) + 1
