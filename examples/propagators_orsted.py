@@ -6,6 +6,11 @@ by default, 60 s steps). The script plots, against SGP4, the position difference
 the angular difference of the position vectors (deg) — the comparison of the seed's
 Figure 1 — and writes ``propagators_orsted.png`` to ``--out``.
 
+Cowell integrates J2–J6, Harris–Priester drag and the Sun and Moon, with the ballistic
+coefficient of the TLE's B* (``Cd A/m = 2 B*/ρ0``, ρ0 = 0.15696615 kg m⁻² ER⁻¹, the SGP4
+reference density, Hoots & Roehrich 1980); DSST the same zonal field and third bodies with
+that drag.
+
 It ends with a numeric check: the two-body (Kepler) orbit through the TLE's mean elements
 departs from SGP4 after one orbit by the J2 short-period terms (≈ 15 km here, already
 present at the epoch) plus one orbit of the J2 secular drift of the perigee, which the
@@ -31,6 +36,7 @@ import sys
 import numpy as np
 
 from environment.orbit import TLE, available_propagators, propagator_from_tle
+from environment.orbit.force_spec import parse_force_spec
 from simulation.cli.propagate import parse_duration
 
 ORSTED = (
@@ -46,15 +52,29 @@ def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.einsum("ij,ij->i", a, b))
 
 
+SGP4_RHO0 = 0.15696615
+"""SGP4's reference density ρ0 in kg/m² per Earth radius (B* = ρ0 Cd A / 2m)."""
+CD = 2.2
+
+
+def numerical_options(tle: TLE) -> dict[str, dict]:
+    """Force models of the numerical and semi-analytical propagators for this TLE."""
+    area_to_mass = 2.0 * tle.bstar / SGP4_RHO0 / CD
+    spec = parse_force_spec("zonal=6,drag,sun,moon")
+    return {"cowell": {"forces": spec.cowell_forces(CD, area_to_mass, 1.5)},
+            "dsst": spec.dsst_options(CD, area_to_mass)}
+
+
 def compare(tle: TLE, t: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Position difference (m) and angular difference (rad) to SGP4 of each available propagator."""
     r_ref, _ = propagator_from_tle("sgp4", tle).propagate(t)
+    options = numerical_options(tle)
     out = {}
     for name in available_propagators():
         if name == "sgp4":
             continue
         try:
-            r, _ = propagator_from_tle(name, tle).propagate(t)
+            r, _ = propagator_from_tle(name, tle, **options.get(name, {})).propagate(t)
         except ValueError as exc:  # a theory that cannot follow this orbit says why
             print(f"  {name}: skipped ({exc})")
             continue
