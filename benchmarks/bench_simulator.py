@@ -3,7 +3,8 @@
 One orbit (≈ 96.5 min) with a 0.1 s dynamics step, IGRF degree 13, all four disturbance
 torques, Earth albedo on six coarse sun sensors, magnetometer and gyro, B-dot flight
 software alone and with the on-board MEKF in the loop, at 1 Hz and at 10 Hz flight
-software; the environment evaluated every 1 s (interpolated) and at every
+software, and the default scenario's own flight software (B-dot, then MPC pointing with the
+MEKF); the environment evaluated every 1 s (interpolated) and at every
 0.1 s step (the default). Then a one-day run: wall time and peak traced memory (tracemalloc).
 Wall times include building the model (the compiled dynamics come from the on-disk cache,
 warmed by the first run).
@@ -13,30 +14,20 @@ from __future__ import annotations
 
 import time
 import tracemalloc
+from dataclasses import replace
 
 from benchmarks._harness import Row
 from simulation.scenario import Scenario
 from simulation.simulator import run as simulate
 
 
-class _BDotController:
-    """The B-dot flight software as the controller of a modular flight software."""
-
-    def setup(self, context):
-        from simulation.flight_software import BDot
-
-        self.fsw = BDot()
-        self.fsw.setup(context)
-
-    def command(self, t, measurements, estimate):
-        return self.fsw.step(t, measurements)
-
-
 def _mekf_bdot():
+    """B-dot with the on-board MEKF in the loop (the estimator runs, the coils detumble)."""
+    from controllers.bdot import BDot
     from simulation.attitude_estimation import AttitudeEstimator
     from simulation.flight_software import Mode, ModularFlightSoftware
 
-    return ModularFlightSoftware([Mode("detumble", _BDotController(), AttitudeEstimator("mekf"))])
+    return ModularFlightSoftware([Mode("detumble", BDot(), AttitudeEstimator("mekf"))])
 
 
 def _best(scenario, repeat: int = 3, fsw=None) -> tuple[float, float, object]:
@@ -51,7 +42,8 @@ def _best(scenario, repeat: int = 3, fsw=None) -> tuple[float, float, object]:
 
 
 def run() -> list[Row]:
-    base = Scenario.default()
+    default = Scenario.default()
+    base = default.replace(fsw=replace(default.fsw, type="bdot", options={}))
     simulate(base.replace(duration=10.0), progress=False)  # compile / warm the cache
     rows = []
     cases = [
@@ -60,20 +52,17 @@ def run() -> list[Row]:
         ("1 orbit, 0.1 s dynamics, 10 Hz FSW",
          base.replace(fsw_period=0.1, log_period=0.1, env_step=0.1)),
     ]
-    try:  # the on-board MEKF plug-in (simulation.attitude_estimation), when present
-        import simulation.attitude_estimation  # noqa: F401
-
-        cases.append(("1 orbit, 0.1 s dynamics, 1 Hz FSW: MEKF (gyro, magnetometer, CSS) + B-dot",
-                      base, _mekf_bdot))
-    except ImportError:
-        pass
+    cases.append(("1 orbit, 0.1 s dynamics, 1 Hz FSW: MEKF (gyro, magnetometer, CSS) + B-dot",
+                  base, _mekf_bdot))
+    cases.append(("1 orbit, the default scenario: B-dot, then MPC nadir pointing with the MEKF",
+                  default))
     for name, scn, *fsw in cases:
         wall, cpu, res = _best(scn, fsw=fsw[0] if fsw else None)
         steps = res.summary["dynamics_steps"]
         rows.append(Row("simulator", name, wall, "s",
                         f"CPU {cpu:.2f} s, {wall / steps * 1e6:.1f} us/dynamics step, "
                         f"x{res.summary['sim_duration_s'] / wall:.0f} real time"))
-    day = base.replace(duration=86400.0)
+    day = base.replace(duration=86400.0)  # B-dot: a day of MPC would time the solver
     t0 = time.perf_counter()
     simulate(day, progress=False)
     wall = time.perf_counter() - t0

@@ -5,10 +5,12 @@
 - ``"none"``: actuators off (:class:`simulation.flight_software.NoFlightSoftware`);
 - ``"bdot"``: magnetic detumbling only (:class:`controllers.BDot`, options of that class);
 - ``"detumble-point"``: B-dot detumbling, then pointing with an estimator in the loop
-  (:class:`controllers.modes.DetumbleAndPoint`): ``estimator = "mekf" | "ukf" | "truth"``
-  (the on-board :class:`simulation.attitude_estimation.AttitudeEstimator`, or perfect
-  knowledge), ``estimator_options`` (its keyword arguments), ``pointing = "mpc" | "pd" |
-  "lqr"``, ``pointing_options``, ``target = "nadir"``, ``enter_rate``, ``exit_rate``, ``hold``.
+  (:class:`controllers.modes.DetumbleAndPoint`): ``estimator = "mekf" | "ukf" | "direct"``
+  (the on-board :class:`simulation.attitude_estimation.AttitudeEstimator`, or the star
+  tracker and gyro unfiltered, :class:`controllers.knowledge.DirectKnowledge` — perfect
+  knowledge when those sensors are ideal), ``estimator_options`` (its keyword arguments),
+  ``pointing = "mpc" | "pd" | "lqr"``, ``pointing_options``, ``target = "nadir"``,
+  ``enter_rate``, ``exit_rate``, ``hold``.
 
 ``type = "package.module:Class"`` imports a user's own flight software instead.
 """
@@ -40,13 +42,13 @@ def detumble_and_point(estimator: str = "mekf", estimator_options: dict | None =
     from controllers.modes import DetumbleAndPoint
     from simulation.attitude_estimation import AttitudeEstimator
 
-    if estimator == "truth":
+    if estimator == "direct":
         est = DirectKnowledge()
     elif estimator in ("mekf", "ukf"):
         est = AttitudeEstimator(estimator, **(estimator_options or {}))
     else:
         raise ValueError(
-            f"flight_software.options.estimator={estimator!r}: expected 'mekf', 'ukf' or 'truth'"
+            f"flight_software.options.estimator={estimator!r}: expected 'mekf', 'ukf' or 'direct'"
         )
     return DetumbleAndPoint(pointing=pointing, estimator=est, **options)
 

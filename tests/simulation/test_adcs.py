@@ -40,3 +40,23 @@ def test_default_scenario_detumbles_then_points_with_the_mekf():
     assert np.max(np.abs(res.wheel_speed)) <= wheel.max_speed * (1 + 1e-9)
     assert np.max(np.abs(res.wheel_torque)) <= wheel.max_torque * (1 + 1e-9)
     assert math.isfinite(s["final_rate_deg_s"])
+
+
+@pytest.mark.slow
+def test_default_spacecraft_mpc_with_perfect_knowledge():
+    # the default spacecraft (one wheel + coils) with an ideal star tracker and gyro read
+    # directly: MPC nadir pointing <= 0.5 deg RMS after acquisition, limits kept
+    from simulation.sensors import GyroConfig, StarTrackerConfig
+
+    scn = Scenario.default()
+    ideal_st = StarTrackerConfig(rate=1.0, noise_cross=0.0, noise_about=0.0, sun_exclusion=0.0,
+                                 earth_exclusion=-math.pi, moon_exclusion=0.0)
+    sensors = dataclasses.replace(scn.spacecraft.sensors, star_tracker=ideal_st, gyro=GyroConfig(rate=1.0))
+    fsw = dataclasses.replace(scn.fsw, options=dict(scn.fsw.options, estimator="direct"))
+    scn = scn.replace(spacecraft=dataclasses.replace(scn.spacecraft, sensors=sensors), fsw=fsw)
+    res = run(scn, progress=False)
+    s = res.summary
+    assert s["pointing_error_deg"]["rms"] <= 0.5
+    assert s["flight_software"]["point.controller"]["fallback_count"] == 0
+    assert np.all(np.abs(res.dipole) <= np.asarray(scn.spacecraft.magnetorquer.max_dipole) * (1 + 1e-9))
+    assert np.max(np.abs(res.wheel_speed)) <= scn.spacecraft.wheels[0].max_speed * (1 + 1e-9)
