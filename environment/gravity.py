@@ -53,6 +53,7 @@ Tapley, B. et al., "The GGM03 mean Earth gravity model from GRACE", AGU Fall Mee
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from pathlib import Path
 
 import numpy as np
@@ -97,17 +98,19 @@ def _positions(r, name: str, min_radius: float) -> tuple[np.ndarray, tuple[int, 
     return flat, shape
 
 
-class _EarthGravity:
+class _EarthGravity(ABC):
     """GCRF front end shared by the models: rotate to ITRF, evaluate, rotate back."""
 
     mu: float
     _min_radius: float = 1.0
 
-    def acceleration_itrf(self, r_itrf) -> np.ndarray:  # pragma: no cover - interface
-        raise NotImplementedError
+    @abstractmethod
+    def acceleration_itrf(self, r_itrf) -> np.ndarray:
+        """Acceleration (m/s², ITRF) at ITRF positions (N, 3) m."""
 
-    def gradient_itrf(self, r_itrf) -> np.ndarray:  # pragma: no cover - interface
-        raise NotImplementedError
+    @abstractmethod
+    def gradient_itrf(self, r_itrf) -> np.ndarray:
+        """Gravity gradient ∂a/∂r (1/s², ITRF), (N, 3, 3), at ITRF positions (N, 3) m."""
 
     def _rotation(self, jd_utc, dut1, xp, yp, rotation):
         if rotation is None:

@@ -23,6 +23,8 @@ Vallado, D. A., *Fundamentals of Astrodynamics and Applications*, 4th ed., 2013,
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 import numpy as np
 
 from environment._checks import positive
@@ -77,10 +79,11 @@ def _third_body_acceleration(mu: float, r, s) -> np.ndarray:
     return (-mu / dn**3)[..., None] * (r + fq[..., None] * s)
 
 
-class ForceModel:
+class ForceModel(ABC):
     """Base class of the force models (see the module docstring for the interface)."""
 
-    def acceleration(self, t, r, v, jd_utc) -> np.ndarray:  # pragma: no cover - interface
+    @abstractmethod
+    def acceleration(self, t, r, v, jd_utc) -> np.ndarray:
         """Acceleration of the satellite relative to the Earth's centre.
 
         Parameters
@@ -97,7 +100,6 @@ class ForceModel:
         numpy.ndarray, shape (N, 3)
             Acceleration, m/s², GCRF.
         """
-        raise NotImplementedError
 
     def partials(self, t, r, v, jd_utc) -> tuple[np.ndarray, np.ndarray]:
         """∂a/∂r (1/s²) and ∂a/∂v (1/s), each (N, 3, 3), by central differences.
