@@ -233,6 +233,9 @@ class MEKF:
     css_threshold : float
         Photodiode outputs (normalised) at or below this are not used (near the terminator
         the cosine law is not linear, and albedo dominates).
+    compiled : bool
+        Run the propagation and the updates as C compiled from their CasADi functions
+        (:func:`symbolic.codegen.compile_function`); ``False`` keeps CasADi's virtual machine.
     backend : {"casadi", "filterpy"}
         The update's algebra: a compiled CasADi Joseph-form update (fast, default) or
         ``filterpy.kalman.update`` (the reference; both agree to rounding, see the tests).
@@ -257,6 +260,7 @@ class MEKF:
         fss_sensor_from_body=None,
         backend: str = "casadi",
         css_threshold: float = 0.05,
+        compiled: bool = True,
     ):
         self.q = unit_quaternion(q0, "q0")
         self._second = vec3(bias0, "bias0").copy()  # error-state block 3:6
@@ -278,7 +282,8 @@ class MEKF:
             raise ValueError(f"backend={backend!r}: expected 'casadi' or 'filterpy'")
         self.backend = backend
         self.css_threshold = float(css_threshold)
-        self._propagate = FastFunction(_propagation_function(self.n))
+        self.compiled = bool(compiled)
+        self._propagate = FastFunction(self._maybe_compiled(_propagation_function(self.n)))
         self._reset = FastFunction(_reset_function())
         self._fused_updates: dict[str, FastFunction] = {}
         self._ones = {m: np.ones(m) for m in (2, 3, 4, 6, 8, 12)}
@@ -322,13 +327,23 @@ class MEKF:
         self.P = P
 
     # --- updates ------------------------------------------------------------------------
+    def _maybe_compiled(self, fn):
+        """``fn`` compiled to C (cached on disk, ~0.5 s the first time) when ``compiled``;
+        the CasADi virtual machine otherwise or without a compiler (3× slower here)."""
+        if not self.compiled:
+            return fn
+        from symbolic.codegen import compile_function
+
+        return compile_function(fn, what=f"the MEKF's {fn.name()}")[0]
+
     def _fused(self, kind: str) -> FastFunction:
         """The compiled update of one sensor kind (built on first use)."""
         if kind not in self._fused_updates:
             model = {"mag": self._vector_model, "sun": self._vector_model, "css": self._css_model,
                      "fss": self._fss_model, "star": None}[kind]
             self._fused_updates[kind] = FastFunction(
-                _fused_update_function(self.n, kind, model, self.css_threshold), copy=False
+                self._maybe_compiled(_fused_update_function(self.n, kind, model, self.css_threshold)),
+                copy=False,
             )
         return self._fused_updates[kind]
 

@@ -144,3 +144,18 @@ def test_covariance_ok_detects_lost_positive_definiteness():
     assert not f.covariance_ok()
     f.P = np.full((6, 6), np.nan)
     assert not f.covariance_ok()
+
+
+def test_compiled_and_virtual_machine_filters_agree():
+    rng = np.random.default_rng(6)
+    d = truth_and_sensors(rng, n_steps=30)
+    fa = MEKF(d["q"][0], GyroNoise(SIG_V, SIG_U), css_normals=CUBE, compiled=True)
+    fb = MEKF(d["q"][0], GyroNoise(SIG_V, SIG_U), css_normals=CUBE, compiled=False)
+    for k in range(30):
+        zc = np.maximum(CUBE @ d["s_body"][k], 0.0) + 0.01 * rng.normal(size=6)
+        for f in (fa, fb):
+            f.update_magnetometer(d["b_body"][k], d["b_ref"][k], SIG_MAG)
+            f.update_css(zc, d["s_ref"][k], 0.01)
+            f.propagate(d["gyro"][k], 1.0)
+    np.testing.assert_allclose(fa.q, fb.q, atol=1e-12)
+    np.testing.assert_allclose(fa.P, fb.P, rtol=1e-9, atol=1e-22)
