@@ -207,12 +207,9 @@ class Table:
         return np.array(raw, dtype=float) * fac
 
     def string(self, name: str, default=_REQUIRED, choices: tuple[str, ...] | None = None) -> str:
+        raw = self.raw(name, default)
         if name not in self.data:
-            if default is _REQUIRED:
-                raise self.error(name, "required key missing")
-            return default
-        self._used.add(name)
-        raw = self.data[name]
+            return raw
         if not isinstance(raw, str):
             raise self.error(name, f"expected a string, got {raw!r}")
         if choices is not None and raw not in choices:
@@ -220,12 +217,9 @@ class Table:
         return raw
 
     def boolean(self, name: str, default=_REQUIRED) -> bool:
+        raw = self.raw(name, default)
         if name not in self.data:
-            if default is _REQUIRED:
-                raise self.error(name, "required key missing")
-            return default
-        self._used.add(name)
-        raw = self.data[name]
+            return raw
         if not isinstance(raw, bool):
             raise self.error(name, f"expected true or false, got {raw!r}")
         return raw
