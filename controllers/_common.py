@@ -1,5 +1,6 @@
-"""Helpers shared by the controllers: dipole scaling, the torquer duty cycle, attitude errors
-and the state the controllers act on.
+"""Helpers shared by the controllers: the torquer duty cycle, attitude errors and the state
+the controllers act on (the dipole saturation ``scale_dipole`` is the actuator model's,
+:func:`simulation.actuators.scale_dipole`).
 
 Quaternions are scalar first, body → GCRF (Hamilton); every vector is in body axes unless
 its name says otherwise.
@@ -14,22 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from simulation.actuators import scale_dipole
 from simulation.flight_software import Commands
 from symbolic.quaternion import qconj, qmul, rotate_inv
-
-
-def scale_dipole(m, max_dipole) -> np.ndarray:
-    """Dipole ``m`` (A·m², body) scaled down as a whole until every axis is within
-    ``max_dipole`` (A·m², per axis); the direction is kept, so the torque ``m × b`` keeps
-    its direction too (clipping each axis separately would turn it)."""
-    m = np.asarray(m, dtype=float)
-    lim = np.asarray(max_dipole, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(lim > 0, np.abs(m) / np.where(lim > 0, lim, 1.0), np.where(m != 0, np.inf, 0.0))
-    worst = float(np.max(ratio))
-    if not np.isfinite(worst):
-        return np.zeros(3)
-    return m / worst if worst > 1.0 else m
 
 
 def torquer_duty(context) -> float:

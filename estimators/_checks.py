@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def all_finite(a: np.ndarray) -> bool:
+    """Whether every element of the small float array ``a`` is finite (a filter's hot path:
+    plain floats beat a numpy reduction on a handful of values)."""
+    return all(map(math.isfinite, a.tolist()))
 
 
 def unit_quaternion(q, name: str = "q0") -> np.ndarray:
@@ -16,7 +24,7 @@ def unit_quaternion(q, name: str = "q0") -> np.ndarray:
 def vec3(v, name: str) -> np.ndarray:
     """``v`` as 3 finite floats, else ValueError naming ``name`` and the value."""
     a = np.asarray(v, dtype=float)
-    if a.shape != (3,) or not np.isfinite(a).all():
+    if a.shape != (3,) or not all_finite(a):
         raise ValueError(f"{name}: expected 3 finite values, got {v!r}")
     return a
 
@@ -40,9 +48,9 @@ def covariance(P, n: int, name: str = "P0") -> np.ndarray:
 
 def gyro_step(omega_meas, dt) -> np.ndarray:
     """The measured rate (3,) rad/s of a propagation step of ``dt`` s, both checked."""
-    if not (dt > 0.0 and np.isfinite(dt)):
+    if not (dt > 0.0 and math.isfinite(dt)):
         raise ValueError(f"propagate: dt={dt!r} must be a positive number of seconds")
     wm = np.asarray(omega_meas, dtype=float)
-    if wm.shape != (3,) or not np.isfinite(wm).all():
+    if wm.shape != (3,) or not all_finite(wm):
         raise ValueError(f"propagate: omega_meas={omega_meas!r} must be 3 finite rates (rad/s)")
     return wm

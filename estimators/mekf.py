@@ -32,6 +32,7 @@ attitude estimators", J. Guidance Control 1(4), 1978.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache
 
@@ -39,7 +40,7 @@ import casadi as ca
 import numpy as np
 from filterpy.kalman import update as kalman_update
 
-from estimators._checks import covariance, gyro_step, unit_quaternion, vec3
+from estimators._checks import all_finite, covariance, gyro_step, unit_quaternion, vec3
 from estimators.gating import InnovationGate
 from symbolic.fast import FastFunction
 from symbolic.measurements import fine_sun_sensor_model, sun_sensor_cosine_model, vector_model
@@ -150,8 +151,10 @@ def _joseph(P, H, y, R):
 def _fused_update_function(n: int, kind: str, model: ca.Function | None, threshold: float) -> ca.Function:
     """CasADi update of one sensor kind, from the global state to the reset global state.
 
-    ``(q, β, b_m, P, z, ref, σ²) -> (q⁺, β⁺, b_m⁺, P⁺, NIS, dof, y, H)``; ``y`` and ``H`` are
-    the innovation and the error-state Jacobian (for the filterpy back end).
+    ``(q, β, b_m, P, z, ref, σ²) -> (q⁺, β⁺, b_m⁺, P⁺, checks, y, H)`` with ``checks = [NIS,
+    dof, min diag P⁺, Σ P⁺]`` (one small output read at once: the last two flag a covariance
+    that lost positive diagonal or finiteness); ``y`` and ``H`` are the innovation and the
+    error-state Jacobian (for the filterpy back end).
     kind: "mag", "sun" (``h = R(q)ᵀ ref (+ b_m)``), "css" (cosines, masked), "fss" (angles,
     innovation wrapped to ±π), "star" (``z`` the measured quaternion).
     """
@@ -188,9 +191,11 @@ def _fused_update_function(n: int, kind: str, model: ca.Function | None, thresho
     mb_next = mb + dx[6:9] if n == 9 else mb
     return ca.Function(
         f"mekf_update_{kind}", [q, beta, mb, P, z, ref, sig2],
-        [ca.densify(e) for e in (q_next, beta + dx[3:6], mb_next, P_next, nis, dof, y, H)],
+        [ca.densify(e) for e in (q_next, beta + dx[3:6], mb_next, P_next,
+                                 ca.vertcat(nis, dof, ca.mmin(ca.diag(P_next)), ca.sum1(ca.sum2(P_next))),
+                                 y, H)],
         ["q", "beta", "mag_bias", "P", "z", "ref", "sigma2"],
-        ["q_next", "beta_next", "mag_bias_next", "P_next", "nis", "dof", "y", "H"],
+        ["q_next", "beta_next", "mag_bias_next", "P_next", "checks", "y", "H"],
     )
 
 
@@ -286,7 +291,7 @@ class MEKF:
         self._propagate = FastFunction(self._maybe_compiled(_propagation_function(self.n)))
         self._reset = FastFunction(_reset_function())
         self._fused_updates: dict[str, FastFunction] = {}
-        self._ones = {m: np.ones(m) for m in (2, 3, 4, 6, 8, 12)}
+        self._sig2_cache: dict = {}
 
     @property
     def bias(self) -> np.ndarray:
@@ -347,33 +352,46 @@ class MEKF:
             )
         return self._fused_updates[kind]
 
+    def _sigma2(self, kind: str, sigma, m: int) -> np.ndarray:
+        """Measurement variances (m,) from ``sigma`` (scalar or (m,)), checked; cached per
+        value, since filters are usually called with the same sigma every step."""
+        key = (kind, sigma) if isinstance(sigma, float) else None
+        sig2 = self._sig2_cache.get(key) if key is not None else None
+        if sig2 is None:
+            sig2 = np.square(np.asarray(sigma, dtype=float)) * np.ones(m)
+            if sig2.shape != (m,) or not (sig2 > 0.0).all() or not np.isfinite(sig2).all():
+                raise ValueError(f"{kind} update: sigma={sigma!r} must be positive and finite (scalar or {m})")
+            if key is not None:
+                self._sig2_cache[key] = sig2
+        return sig2
+
     def _apply(self, kind: str, z, ref, sigma, m: int, gate: bool = True) -> UpdateResult:
         """Predict, gate and apply one update of ``kind``; all model algebra is compiled."""
-        sig2 = np.square(np.asarray(sigma, dtype=float)) * self._ones[m]
-        if sig2.shape != (m,) or not (sig2 > 0.0).all() or not np.isfinite(sig2).all():
-            raise ValueError(f"{kind} update: sigma={sigma!r} must be positive and finite (scalar or {m})")
-        q, beta, mb, P, nis, dof, y, H = self._fused(kind)(
+        sig2 = self._sigma2(kind, sigma, m)
+        q, beta, mb, P, checks, y, H = self._fused(kind)(
             self.q, self._second, self.mag_bias, self.P.ravel(), z, ref, sig2
         )
-        nis, dof = float(nis[0]), int(round(float(dof[0])))
+        nis, dof, p_min, p_sum = checks.tolist()
+        dof = int(round(dof))
         if dof == 0:
-            return UpdateResult(False, 0.0, 0, y)
-        if not np.isfinite(nis):
+            return UpdateResult(False, 0.0, 0, y.copy())
+        if not math.isfinite(nis):
             raise ValueError(f"{kind} update: singular innovation covariance; check sigma={sigma!r}")
         if gate and not self.gate.accept(kind, nis, dof):
-            return UpdateResult(False, nis, dof, y)
+            return UpdateResult(False, nis, dof, y.copy())
         if self.backend == "filterpy":
             dx, P = kalman_update(np.zeros(self.n), self.P, y, np.diag(sig2), H)
             P = 0.5 * (P + P.T)
             q = self._reset(self.q, dx[:3])
             beta = self._second + dx[3:6]
             mb = self.mag_bias + dx[6:9] if self.estimate_mag_bias else self.mag_bias
-        if not np.isfinite(P).all() or not (P.diagonal() > 0.0).all():
+            p_min, p_sum = float(P.diagonal().min()), float(P.sum())
+        if not (p_min > 0.0 and math.isfinite(p_sum)):
             raise ValueError(f"MEKF covariance lost positive definiteness after a {kind} update")
         self.q, self._second, self.P = q.copy(), beta.copy(), P.copy()
         if self.estimate_mag_bias:
             self.mag_bias = mb.copy()
-        return UpdateResult(True, nis, dof, y)
+        return UpdateResult(True, nis, dof, y.copy())
 
     def update_magnetometer(self, b_meas_b, b_ref_gcrf, sigma) -> UpdateResult:
         """Magnetometer update: measured field (T, body) vs the model field (T, GCRF, e.g. IGRF).
@@ -402,7 +420,7 @@ class MEKF:
             raise ValueError("update_css: the filter was built without css_normals")
         z = np.asarray(cosines, dtype=float).reshape(-1)
         k = self._css_model.size1_out(0)
-        if z.size != k or not np.all(np.isfinite(z)):
+        if z.size != k or not all_finite(z):
             raise ValueError(f"update_css: expected {k} finite photodiode values, got {cosines!r}")
         if albedo is not None:
             z = z - np.asarray(albedo, dtype=float).reshape(k)
@@ -413,7 +431,7 @@ class MEKF:
         if self._fss_model is None:
             raise ValueError("update_fine_sun: the filter was built without fss_sensor_from_body")
         z = np.asarray(angles, dtype=float)
-        if z.shape != (2,) or not np.all(np.isfinite(z)):
+        if z.shape != (2,) or not all_finite(z):
             raise ValueError(f"update_fine_sun: expected 2 finite angles (rad), got {angles!r}")
         return self._apply("fss", z, vec3(s_ref_gcrf, "s_ref_gcrf"), sigma, 2)
 

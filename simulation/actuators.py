@@ -24,7 +24,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MagnetorquerConfig", "Magnetorquers", "WheelConfig", "Wheels"]
+__all__ = ["MagnetorquerConfig", "Magnetorquers", "WheelConfig", "Wheels", "scale_dipole"]
+
+
+def scale_dipole(m, max_dipole) -> np.ndarray:
+    """Dipole ``m`` (A·m², body) scaled down as a whole until every axis is within
+    ``max_dipole`` (A·m², per axis, or one limit for all); the direction is kept, so the
+    torque ``m × b`` keeps its direction too (clipping each axis separately would turn it).
+    A non-finite ``m``, or a non-zero component on an axis without authority (limit ≤ 0),
+    gives zero (the coils off)."""
+    m = np.asarray(m, dtype=float)
+    lim = np.asarray(max_dipole, dtype=float)
+    limits = lim.tolist() if lim.ndim else [float(lim)] * m.size
+    worst = 0.0
+    # three axes: plain floats are several times faster than numpy on a 3-vector
+    for mi, li in zip(m.tolist(), limits, strict=True):
+        if mi == 0.0:
+            continue
+        if not (li > 0.0 and math.isfinite(mi)):
+            return np.zeros(m.shape)
+        worst = max(worst, abs(mi) / li)
+    return m / worst if worst > 1.0 else m
 
 
 @dataclass(frozen=True)
@@ -80,10 +100,7 @@ class Magnetorquers:
     def apply(self, m_cmd) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(m_on, m_mean)``: the dipole while the coils are on and its mean over the
         period (what the dynamics integrate), both A·m², body frame."""
-        m = np.asarray(m_cmd, dtype=float)
-        ratio = (np.abs(m) / self.max_dipole).max()
-        if ratio > 1.0:
-            m = m / ratio
+        m = scale_dipole(m_cmd, self.max_dipole)
         if self.config.pwm_levels:
             m = np.rint(m * self._inv_step) * self._step
         return m, self.duty * m

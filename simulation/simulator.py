@@ -24,6 +24,7 @@ noise of its own sample interval).
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -151,7 +152,7 @@ def _check_commands(cmd, nw: int, t: float) -> None:
     """Reject commands of the wrong shape or with NaN, naming the field and the time."""
     d, w = getattr(cmd, "dipole", None), getattr(cmd, "wheel_torque", None)
     if (type(d) is np.ndarray and type(w) is np.ndarray and d.shape == (3,) and w.shape == (nw,)
-            and np.isfinite(d.sum() + w.sum())):
+            and math.isfinite(sum(d.tolist()) + sum(w.tolist()))):
         return  # the common case, cheaply
     for name, n in (("dipole", 3), ("wheel_torque", nw)):
         a = getattr(cmd, name, None)

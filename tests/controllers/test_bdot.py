@@ -88,6 +88,17 @@ def test_saturation_keeps_direction():
     np.testing.assert_array_equal(scale_dipole(small, lim), small)
 
 
+def test_saturation_edge_cases():
+    """A scalar limit applies to every axis; a request on an axis without authority, or a
+    non-finite request, switches the coils off instead of returning NaN or infinity."""
+    np.testing.assert_allclose(scale_dipole([0.3, -0.1, 0.0], 0.1), [0.1, -0.1 / 3, 0.0], rtol=1e-15)
+    lim = np.array([0.1, 0.0, 0.2])
+    np.testing.assert_array_equal(scale_dipole([0.05, 0.0, 0.1], lim), [0.05, 0.0, 0.1])
+    np.testing.assert_array_equal(scale_dipole([0.05, 1e-9, 0.1], lim), np.zeros(3))
+    np.testing.assert_array_equal(scale_dipole([np.nan, 0.0, 0.1], lim), np.zeros(3))
+    np.testing.assert_array_equal(scale_dipole([np.inf, 0.0, 0.1], 0.1), np.zeros(3))
+
+
 def test_time_sharing_duty_and_coupling_removal():
     b0, w = np.array([2e-5, 1e-5, -3e-5]), np.array([0.01, -0.02, 0.005])
     shared = BDot(law="cross")
