@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from simulation.actuators import scale_dipole
 from simulation.flight_software import Commands
 from symbolic.quaternion import qconj, qmul, rotate_inv
 

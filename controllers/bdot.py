@@ -42,7 +42,8 @@ import math
 
 import numpy as np
 
-from controllers._common import knowledge, scale_dipole, torquer_duty, zero_commands
+from controllers._common import knowledge, torquer_duty, zero_commands
+from simulation.actuators import scale_dipole
 from simulation.flight_software import Commands
 
 __all__ = ["BDot", "bdot_dipole", "bdot_gain", "cross_product_dipole"]
@@ -129,6 +130,7 @@ class BDot:
         mag_cfg = getattr(getattr(sc, "sensors", None), "magnetometer", None)
         self.coupling = 0.0 if shared or mag_cfg is None else float(mag_cfg.torquer_coupling)
         self._last = None
+        self._alpha = (math.nan, 0.0)
         self.b_dot = None
         self.last_dipole = np.zeros(3)
 
@@ -141,8 +143,9 @@ class BDot:
         if self.b_dot is None or self.cutoff is None:
             self.b_dot = raw
         else:
-            alpha = 1.0 - math.exp(-2.0 * math.pi * self.cutoff * dt)
-            self.b_dot = self.b_dot + alpha * (raw - self.b_dot)
+            if dt != self._alpha[0]:  # the filter gain of this sample interval (usually fixed)
+                self._alpha = (dt, 1.0 - math.exp(-2.0 * math.pi * self.cutoff * dt))
+            self.b_dot = self.b_dot + self._alpha[1] * (raw - self.b_dot)
         return self.b_dot
 
     def command(self, t, measurements, estimate) -> Commands:

@@ -40,12 +40,12 @@ from controllers._common import (
     friction_compensation,
     knowledge,
     reference_rate_body,
-    scale_dipole,
     torquer_duty,
     wheel_momenta,
     zero_commands,
 )
 from controllers.targets import Nadir, Target
+from simulation.actuators import scale_dipole
 from simulation.flight_software import Commands
 from symbolic.environment_vector import ENV_SLOTS, N_ENV
 from symbolic.model import SpacecraftModel

@@ -42,12 +42,12 @@ from controllers._common import (
     friction_compensation,
     knowledge,
     reference_rate_body,
-    scale_dipole,
     torquer_duty,
     wheel_momenta,
     zero_commands,
 )
 from controllers.targets import Target
+from simulation.actuators import scale_dipole
 from simulation.flight_software import Commands
 
 __all__ = ["PD", "pd_gains"]

@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cache
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -63,9 +64,9 @@ class GyroNoise:
                 raise ValueError(f"GyroNoise.{name}={v!r} must be finite and >= 0")
 
 
-@dataclass(frozen=True)
-class UpdateResult:
-    """Outcome of one measurement update: accepted or gated out, its NIS and dimension."""
+class UpdateResult(NamedTuple):
+    """Outcome of one measurement update: accepted or gated out, its NIS and dimension
+    (an immutable record; a named tuple because filters return one per update)."""
 
     accepted: bool
     nis: float
@@ -280,6 +281,7 @@ class MEKF:
         self.gate = InnovationGate(gate_probability, max_rejections)
         self._vector_model = vector_model()
         self._css_model = sun_sensor_cosine_model(css_normals) if css_normals is not None else None
+        self._css_count = self._css_model.size1_out(0) if self._css_model is not None else 0
         self._fss_model = (
             fine_sun_sensor_model(fss_sensor_from_body) if fss_sensor_from_body is not None else None
         )
@@ -360,7 +362,8 @@ class MEKF:
         if sig2 is None:
             sig2 = np.square(np.asarray(sigma, dtype=float)) * np.ones(m)
             if sig2.shape != (m,) or not (sig2 > 0.0).all() or not np.isfinite(sig2).all():
-                raise ValueError(f"{kind} update: sigma={sigma!r} must be positive and finite (scalar or {m})")
+                raise ValueError(f"{kind} update: sigma={sigma!r} must be positive and finite "
+                                 f"(scalar or {m})")
             if key is not None:
                 self._sig2_cache[key] = sig2
         return sig2
@@ -419,7 +422,7 @@ class MEKF:
         if self._css_model is None:
             raise ValueError("update_css: the filter was built without css_normals")
         z = np.asarray(cosines, dtype=float).reshape(-1)
-        k = self._css_model.size1_out(0)
+        k = self._css_count
         if z.size != k or not all_finite(z):
             raise ValueError(f"update_css: expected {k} finite photodiode values, got {cosines!r}")
         if albedo is not None:

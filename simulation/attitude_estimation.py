@@ -181,6 +181,10 @@ class AttitudeEstimator:
                 self._albedo = Albedo("toms", 5.0)
         self.fss = sensors.fine_sun_sensor
         self.star = sensors.star_tracker
+        if self.star is not None:  # the tracker's noise (across, across, about the boresight) in body axes
+            sig = np.array([self.star.noise_cross, self.star.noise_cross, self.star.noise_about])
+            frame = _sensor_frame(self.star.boresight, self.star.x_axis)
+            self._star_sigma = np.sqrt(np.diag(frame.T @ np.diag(sig**2) @ frame))
         self._last_star = None
         self._star_period = 1.0 / self.star.rate if self.star is not None else math.inf
         self._last_t = None
@@ -196,11 +200,15 @@ class AttitudeEstimator:
 
     # --- the estimator interface --------------------------------------------------------
     def _fresh(self, reading, t) -> bool:
-        return reading is not None and bool(np.all(reading.valid)) and abs(reading.t - t) < 1e-9
+        """A valid sample taken at ``t`` (``valid`` is a bool, or per-element flags)."""
+        if reading is None or abs(reading.t - t) >= 1e-9:
+            return False
+        valid = reading.valid
+        return valid is True or (valid is not False and bool(np.all(valid)))
 
     def _css_normalised(self, meas: Measurements, t: float):
         r_sun = self._sun_gcrf(t)
-        d = float(np.linalg.norm(r_sun - meas.reference.r_gcrf))
+        d = math.hypot(*(r_sun - meas.reference.r_gcrf).tolist())
         return np.asarray(meas.sun_sensors.value, dtype=float) / (self.css_scale * (AU / d) ** 2)
 
     def _start(self, t, meas: Measurements) -> bool:
@@ -266,17 +274,15 @@ class AttitudeEstimator:
                                                   normals_gcrf)[0] / SOLAR_FLUX_1AU
                 f.update_css(z, ref.sun_gcrf, self.css_sigma, albedo=alb)
         if ref is not None and self.star is not None and self._fresh(meas.star_tracker, t):
-            sig = np.array([self.star.noise_cross, self.star.noise_cross, self.star.noise_about])
-            frame = _sensor_frame(self.star.boresight, self.star.x_axis)
-            sig_b = np.sqrt(np.diag(frame.T @ np.diag(sig**2) @ frame))
             # the first attitude after an outage is not gated: the drifted prior is the outlier
             reacquired = self._last_star is None or t - self._last_star > 1.5 * self._star_period
-            f.update_star_tracker(np.asarray(meas.star_tracker.value, float), sig_b, gate=not reacquired)
+            f.update_star_tracker(np.asarray(meas.star_tracker.value, float), self._star_sigma,
+                                  gate=not reacquired)
             self._last_star = t
         if self.record:
             self.history.append((t, f.q.copy(), f.bias.copy(), f.P.copy()))
         omega = f.omega.copy() if self.gyroless else w - f.bias
-        return Estimate(q=f.q.copy(), omega=omega, bias=f.bias.copy(), cov_diag=np.diag(f.P).copy())
+        return Estimate(q=f.q.copy(), omega=omega, bias=f.bias.copy(), cov_diag=f.P.diagonal().copy())
 
     def commanded(self, t: float, commands) -> None:
         """The flight software's commands for the period starting at ``t`` (the model-driven

@@ -199,7 +199,7 @@ class Gyro:
         self._gm = np.zeros(3)
         self._errors = _RowStream(self._error_block)
         self.bias = self._bias.copy()
-        self._m = _error_matrix(config.scale_factor, config.misalignment)
+        self._mT = _error_matrix(config.scale_factor, config.misalignment).T.copy()  # row vectors: w @ Mᵀ
         dt = self.period
         self._sig_noise = math.sqrt(config.arw**2 / dt + config.rrw**2 * dt / 12.0)
         self._sig_walk = config.rrw * math.sqrt(dt)
@@ -236,15 +236,15 @@ class Gyro:
         n = _lead(w)
         e = self._errors.take(n)
         self.bias = e[..., 3:6] if n is None else e[-1, 3:6]
-        out = w @ self._m.T + e[..., 0:3]
+        out = w @ self._mT + e[..., 0:3]
         if self.config.resolution:
             out = quantise(out, self.config.resolution)
         lim = self.config.range
         if lim < math.inf:
-            valid = (np.abs(w) <= lim).all(axis=-1)
+            valid = np.abs(w).max(axis=-1) <= lim
             out = np.minimum(np.maximum(out, -lim), lim)
         else:
-            valid = np.ones(w.shape[:-1], bool)
+            valid = True if n is None else np.ones(n, bool)
         return Reading(t, out, bool(valid) if n is None else valid)
 
 
@@ -291,7 +291,7 @@ class Magnetometer:
         _check_rate(config.rate, "magnetometer")
         self.config = config
         self.period = 1.0 / config.rate
-        self._m = _error_matrix(config.scale_factor, config.misalignment)
+        self._mT = _error_matrix(config.scale_factor, config.misalignment).T.copy()
         bias = np.array(config.bias, dtype=float)
         self._errors = _RowStream(lambda n: bias + config.noise * rng.standard_normal((n, 3)))
 
@@ -299,7 +299,7 @@ class Magnetometer:
         """Sample the field ``b_body`` (T, body); ``dipole_on`` (A·m², body) is the torquer
         dipole active during the sample (None or zeros when sampled with the torquers off)."""
         b = np.asarray(b_body, dtype=float)
-        out = b @ self._m.T + self._errors.take(_lead(b))
+        out = b @ self._mT + self._errors.take(_lead(b))
         if dipole_on is not None and self.config.torquer_coupling:
             out = out + self.config.torquer_coupling * np.asarray(dipole_on, dtype=float)
         if self.config.resolution:
@@ -364,6 +364,7 @@ class CoarseSunSensors:
         self._noise = _RowStream(lambda m: config.noise * rng.standard_normal((m, k)))
         self.period = 1.0 / config.rate
         self.normals = n / np.linalg.norm(n, axis=1, keepdims=True)
+        self._normals_t = self.normals.T.copy()
         self._cos_fov = math.cos(config.fov)
 
     @property
@@ -385,10 +386,10 @@ class CoarseSunSensors:
             Albedo irradiance on each photodiode (used when the config's ``albedo`` is on).
         """
         s = np.asarray(s_body, dtype=float)
-        c = s @ self.normals.T
+        c = s @ self._normals_t
         lit = c * (c >= self._cos_fov)
         flux = np.asarray(nu, dtype=float) * (AU / np.asarray(sun_distance, dtype=float)) ** 2
-        out = lit * flux[..., None] if np.ndim(flux) else lit * flux
+        out = lit * flux[..., None]
         if self.config.albedo and albedo_irradiance is not None:
             out = out + np.asarray(albedo_irradiance, dtype=float) * (1.0 / SOLAR_FLUX_1AU)
         if self.config.scale != 1.0:

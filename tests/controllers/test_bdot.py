@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from controllers import BDot, bdot_dipole, bdot_gain, cross_product_dipole
-from controllers._common import scale_dipole
+from simulation.actuators import scale_dipole
 from simulation.flight_software import FSWContext, Measurements, Mode, ModularFlightSoftware
 from simulation.scenario import Scenario
 from simulation.sensors import MagnetometerConfig, Reading
