@@ -4,8 +4,8 @@ One orbit (≈ 96.5 min) with a 0.1 s dynamics step, IGRF degree 13, all four di
 torques, Earth albedo on six coarse sun sensors, magnetometer and gyro, B-dot flight
 software alone and with the on-board MEKF in the loop, at 1 Hz and at 10 Hz flight
 software, and the default scenario's own flight software (B-dot, then MPC pointing with the
-MEKF); the environment evaluated every 1 s (interpolated) and at every
-0.1 s step (the default). Then a one-day run: wall time and peak traced memory (tracemalloc).
+MEKF); the environment evaluated every 1 s and interpolated (the default scenario's
+setting) and exactly at every 0.1 s step. Then a one-day run: wall time and peak traced memory (tracemalloc).
 Wall times include building the model (the compiled dynamics come from the on-disk cache,
 warmed by the first run).
 """
@@ -46,16 +46,17 @@ def run() -> list[Row]:
     base = default.replace(fsw=replace(default.fsw, type="bdot", options={}))
     simulate(base.replace(duration=10.0), progress=False)  # compile / warm the cache
     rows = []
+    fine = base.replace(env_step=0.1)
     cases = [
-        ("1 orbit, 0.1 s dynamics, 1 Hz FSW, environment every 0.1 s", base),
-        ("1 orbit, 0.1 s dynamics, 1 Hz FSW, environment every 1 s", base.replace(env_step=1.0)),
-        ("1 orbit, 0.1 s dynamics, 10 Hz FSW",
+        ("1 orbit, 0.1 s dynamics, 1 Hz FSW: B-dot, environment every 1 s (default)", base),
+        ("1 orbit, 0.1 s dynamics, 1 Hz FSW: B-dot, environment every 0.1 s", fine),
+        ("1 orbit, 0.1 s dynamics, 10 Hz FSW: B-dot",
          base.replace(fsw_period=0.1, log_period=0.1, env_step=0.1)),
+        ("1 orbit, 0.1 s dynamics, 1 Hz FSW: MEKF (gyro, magnetometer, 6 CSS with albedo) + B-dot, "
+         "environment every 1 s (default)", base, _mekf_bdot),
+        ("1 orbit, 0.1 s dynamics, 1 Hz FSW: MEKF + B-dot, environment every 0.1 s", fine, _mekf_bdot),
+        ("1 orbit, the default scenario: B-dot, then MPC nadir pointing with the MEKF", default),
     ]
-    cases.append(("1 orbit, 0.1 s dynamics, 1 Hz FSW: MEKF (gyro, magnetometer, CSS) + B-dot",
-                  base, _mekf_bdot))
-    cases.append(("1 orbit, the default scenario: B-dot, then MPC nadir pointing with the MEKF",
-                  default))
     for name, scn, *fsw in cases:
         wall, cpu, res = _best(scn, fsw=fsw[0] if fsw else None)
         steps = res.summary["dynamics_steps"]

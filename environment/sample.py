@@ -82,6 +82,10 @@ class EnvironmentConfig:
             raise ValueError(f"albedo_resolution: must be positive degrees, got {self.albedo_resolution!r}")
 
 
+_LINEAR = ("v_rel", "b_gcrf", "sun_gcrf", "moon_gcrf", "r_sun", "sun_distance", "nu", "rho")
+"""Fields of :class:`EnvironmentSample` interpolated linearly (after the velocity)."""
+
+
 @dataclass
 class EnvironmentSample:
     """The environment at N instants (named arrays, GCRF, SI).
@@ -135,20 +139,24 @@ class EnvironmentSample:
         if t_new.size and (t_new.min() < t[0] - 1e-9 or t_new.max() > t[-1] + 1e-9):
             raise ValueError(f"interpolate: times {t_new.min()}..{t_new.max()} outside {t[0]}..{t[-1]}")
         i = np.clip(np.searchsorted(t, t_new, side="right") - 1, 0, len(t) - 2)
-        h = (t[i + 1] - t[i])
-        s = ((t_new - t[i]) / h)[:, None]
-        lin = {}
-        for name in ("v", "v_rel", "b_gcrf", "sun_gcrf", "moon_gcrf", "r_sun", "sun_distance", "nu", "rho"):
-            a = getattr(self, name)
-            a2 = a if a.ndim == 2 else a[:, None]
-            out = a2[i] + s * (a2[i + 1] - a2[i])
-            lin[name] = out if a.ndim == 2 else out[:, 0]
+        h = (t[i + 1] - t[i])[:, None]
+        s = (t_new[:, None] - t[i, None]) / h
+        # one gather of every field at both ends of each interval (columns as in _LINEAR)
+        cols = [self.r, self.v] + [getattr(self, name).reshape(len(t), -1) for name in _LINEAR]
+        table = np.hstack(cols)
+        lo, hi = table[i], table[i + 1]
+        lin_all = lo[:, 3:] + s * (hi[:, 3:] - lo[:, 3:])
+        lin, c = {}, 0
+        for name in ("v",) + _LINEAR:
+            width = 1 if getattr(self, name).ndim == 1 else 3
+            block = lin_all[:, c:c + width]
+            lin[name] = block[:, 0] if width == 1 else block
+            c += width
         for name in ("sun_gcrf", "moon_gcrf"):
             lin[name] = lin[name] / np.linalg.norm(lin[name], axis=1, keepdims=True)
         s2, s3 = s * s, s * s * s
-        hh = h[:, None]
-        r = ((2 * s3 - 3 * s2 + 1) * self.r[i] + (s3 - 2 * s2 + s) * hh * self.v[i]
-             + (-2 * s3 + 3 * s2) * self.r[i + 1] + (s3 - s2) * hh * self.v[i + 1])
+        r = ((2 * s3 - 3 * s2 + 1) * lo[:, 0:3] + (s3 - 2 * s2 + s) * h * lo[:, 3:6]
+             + (-2 * s3 + 3 * s2) * hi[:, 0:3] + (s3 - s2) * h * hi[:, 3:6])
         return EnvironmentSample(t=t_new, jd_utc=Epoch(epoch).jd_utc(t_new), r=r, **lin)
 
     def as_vector(self) -> np.ndarray:

@@ -23,7 +23,11 @@ EPOCH = Epoch("2020-06-01T00:00:00Z")
 
 def trajectory(n=50, step=60.0):
     """A circular 7000 km polar-ish orbit sampled every ``step`` s."""
-    t = np.arange(n) * step
+    return orbit_at(np.arange(n) * step)
+
+
+def orbit_at(t):
+    """``(t, r, v)`` of the circular 7000 km orbit of :func:`trajectory` at times ``t`` (s)."""
     a = 7.0e6
     w = math.sqrt(3.986004418e14 / a**3)
     inc = math.radians(97.0)
@@ -172,3 +176,22 @@ def test_albedo_sources_equal_albedo_model():
     got = np.array([src.on_normals(k, normals[k]) for k in range(8)])
     assert np.max(exact) > 10.0  # some albedo is seen on the day side
     np.testing.assert_allclose(got, exact, rtol=1e-9, atol=1e-9)
+
+
+def test_interpolated_illumination_through_penumbra():
+    """The illumination fraction sampled every 1 s and interpolated to 0.1 s follows the
+    exact one through both penumbra crossings of an orbit within 2e-3 (measured 5e-4, at the
+    kinks where the umbra or full Sun begins)."""
+    cfg = EnvironmentConfig(atmosphere="none", albedo=False)
+    t0, step = 3270.0, 1.0  # this orbit enters the shadow at ~3290 s and leaves it at ~3780 s
+
+    def sample(t):
+        return environment_sample(*orbit_at(t), EPOCH, cfg)
+
+    coarse = sample(t0 + np.arange(531) * step)
+    tf = t0 + np.arange(5301) * 0.1
+    exact = sample(tf)
+    penumbra = (exact.nu > 0.0) & (exact.nu < 1.0)
+    assert penumbra.sum() > 200 and exact.nu.min() == 0.0  # both crossings and some umbra
+    fine = coarse.interpolate(tf, EPOCH)
+    assert np.abs(fine.nu - exact.nu).max() < 2e-3
