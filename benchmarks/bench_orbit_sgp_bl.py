@@ -6,14 +6,11 @@ import numpy as np
 
 from benchmarks._harness import Row, best_time
 from environment.orbit.brouwer_lyddane import BrouwerLyddanePropagator
+from environment.orbit.sample_tles import ORSTED
 from environment.orbit.sgp import SGPPropagator
 from environment.orbit.tle import TLE
 
 N = 100_000
-ORSTED = (
-    "1 25635U 99008B   02039.19776638  .00002964  00000-0  76752-3 0  5333",
-    "2 25635  96.4789 110.2920 0148581  79.4653 282.3232 14.43879506155754",
-)
 
 
 def run() -> list[Row]:

@@ -37,12 +37,9 @@ import numpy as np
 
 from environment.orbit import TLE, available_propagators, propagator_from_tle
 from environment.orbit.force_spec import parse_force_spec
+from environment.orbit.sample_tles import ORSTED
 from simulation.cli.propagate import parse_duration
 
-ORSTED = (
-    "1 25635U 99008B   02039.19776638  .00002964  00000-0  76752-3 0  5333",
-    "2 25635  96.4789 110.2920 0148581  79.4653 282.3232 14.43879506155754",
-)
 KEPLER_BAND_KM = (20.0, 80.0)
 """Expected |Kepler − SGP4| after one orbit, km (see the module docstring)."""
 

@@ -12,19 +12,12 @@ import pytest
 import environment.orbit as orbit
 from environment.orbit import PROPAGATORS, TLE, available_propagators, get_propagator, propagator_from_tle
 from environment.orbit.kepler import KeplerPropagator
+from environment.orbit.sample_tles import AAUSAT2, ORSTED
 from environment.orbit.sgp4_propagator import SGP4Propagator
 from environment.time import Epoch
 from simulation.cli import main
 from simulation.cli.propagate import CSV_HEADER, object_id, parse_duration
 
-ORSTED = (
-    "1 25635U 99008B   02039.19776638  .00002964  00000-0  76752-3 0  5333",
-    "2 25635  96.4789 110.2920 0148581  79.4653 282.3232 14.43879506155754",
-)
-AAUSAT2 = (
-    "1 32788U 08021F   15227.82608814  .00001480  00000-0  15110-3 0  9997",
-    "2 32788  97.6474 275.2739 0011863 204.9398 155.1249 14.92031413395491",
-)
 MINOTAUR = (  # SGP4-VER.TLE: sub-orbital, decays 55 min after the epoch
     "1 28872U 05037B   05333.02012661  .25992681  00000-0  24476-3 0  1534",
     "2 28872  96.4736 157.9986 0303955 244.0492 110.6523 16.46015938 10708",

@@ -32,13 +32,10 @@ from environment.orbit.elements import (
 )
 from environment.orbit.equinoctial import equinoctial_state, gauss_rates
 from environment.orbit.forces import Drag
+from environment.orbit.sample_tles import ORSTED
 from environment.orbit.tle import TLE
 
 MU = c.EGM96_GM
-ORSTED = (
-    "1 25635U 99008B   02039.19776638  .00002964  00000-0  76752-3 0  5333",
-    "2 25635  96.4789 110.2920 0148581  79.4653 282.3232 14.43879506155754",
-)
 GCRF_POLE = np.array([0.0, 0.0, 1.0])
 
 

@@ -14,12 +14,10 @@ from environment.constants import MU_EARTH, R_EARTH
 from environment.orbit import TLE, DecayError, EarthOrientation
 from environment.orbit.elements import keplerian_to_cartesian, mean_to_true
 from environment.orbit.kepler import KeplerPropagator
+from environment.orbit.sample_tles import ORSTED as ORSTED_LINES
 
 EPOCH = "2024-03-20T12:00:00Z"
-ORSTED = TLE.from_lines(
-    "1 25635U 99008B   02039.19776638  .00002964  00000-0  76752-3 0  5333",
-    "2 25635  96.4789 110.2920 0148581  79.4653 282.3232 14.43879506155754",
-)
+ORSTED = TLE.from_lines(*ORSTED_LINES)
 
 
 def _integrate(r0, v0, t):

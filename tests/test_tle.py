@@ -15,16 +15,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from sgp4.api import Satrec
 
+from environment.orbit.sample_tles import AAUSAT2, ORSTED
 from environment.orbit.tle import TLE, TLEError, checksum
 
-ORSTED = (
-    "1 25635U 99008B   02039.19776638  .00002964  00000-0  76752-3 0  5333",
-    "2 25635  96.4789 110.2920 0148581  79.4653 282.3232 14.43879506155754",
-)
-AAUSAT2 = (
-    "1 32788U 08021F   15227.82608814  .00001480  00000-0  15110-3 0  9997",
-    "2 32788  97.6474 275.2739 0011863 204.9398 155.1249 14.92031413395491",
-)
 # The Ørsted set with catalogue number 'A0000' (alpha-5 for 100000). The digits of 25635
 # summed to 21, 'A0000' sums to 0, so the checksums drop by 21 (mod 10): 3 -> 2 and 4 -> 3.
 ALPHA5 = (

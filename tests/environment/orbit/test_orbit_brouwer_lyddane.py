@@ -25,12 +25,9 @@ from environment.orbit.brouwer_lyddane import (
     osculating_to_mean,
 )
 from environment.orbit.elements import cartesian_to_keplerian, keplerian_to_cartesian, mean_to_true
+from environment.orbit.sample_tles import ORSTED
 from environment.orbit.tle import TLE
 
-ORSTED = (
-    "1 25635U 99008B   02039.19776638  .00002964  00000-0  76752-3 0  5333",
-    "2 25635  96.4789 110.2920 0148581  79.4653 282.3232 14.43879506155754",
-)
 EPOCH = "2002-02-08T04:44:47Z"
 POS_TOL_M = 200.0
 VEL_TOL_MS = 0.2
