@@ -19,7 +19,7 @@ def _day(forces, **kwargs) -> float:
     """Seconds for one day with 60 s output (a fresh propagator each call: no cached solution)."""
     r0, v0 = keplerian_to_cartesian(6878137.0, 0.001, np.radians(97.4), 0.5, 0.3, 0.0)
     t = np.arange(0.0, 86400.0 + 1.0, 60.0)
-    return best_time(lambda: CowellPropagator(r0, v0, EPOCH, forces, **kwargs).propagate(t),
+    return best_time(lambda: CowellPropagator(r0, v0, EPOCH, forces=forces, **kwargs).propagate(t),
                      repeat=1, min_time=0.0)
 
 

@@ -80,7 +80,7 @@ def test_energy_conserved_with_zonal_gravity(leo):
     GCRF, which makes the field slightly time dependent)."""
     r0, v0 = leo
     z = ZonalGravity(6)
-    prop = CowellPropagator(r0, v0, EPOCH, [Gravity(z)], rtol=1e-12, atol=1e-6)
+    prop = CowellPropagator(r0, v0, EPOCH, forces=[Gravity(z)], rtol=1e-12, atol=1e-6)
     t = np.linspace(0.0, 43200.0, 25)
     r, v = prop.propagate(t)
     m = gcrf_to_itrf(prop.epoch.jd_utc(t))
@@ -103,7 +103,7 @@ def test_jacobi_integral_full_field_uniform_rotation(leo):
         m[..., 0, 0], m[..., 0, 1], m[..., 1, 0], m[..., 1, 1], m[..., 2, 2] = c, s, -s, c, 1.0
         return m
 
-    prop = CowellPropagator(r0, v0, EPOCH, [Gravity(field, rotation=rotation)], rtol=1e-12, atol=1e-6)
+    prop = CowellPropagator(r0, v0, EPOCH, forces=[Gravity(field, rotation=rotation)], rtol=1e-12, atol=1e-6)
     t = np.linspace(0.0, 6 * 3600.0, 25)
     r, v = prop.propagate(t)
     m = rotation(prop.epoch.jd_utc(t))
@@ -117,7 +117,7 @@ def test_j2_nodal_precession_rate():
     """J2 only: the node's mean rate over one day (fit to the osculating node about the ITRF
     pole) equals −3/2 n J2 (R/p)² cos i to 3e-3 relative (first order in J2; measured 1.3e-3)."""
     r0, v0 = keplerian_to_cartesian(6900e3, 0.001, np.radians(50.0), 0.3, 0.5, 0.2, EGM96_GM)
-    prop = CowellPropagator(r0, v0, EPOCH, [Gravity(ZonalGravity(2))])
+    prop = CowellPropagator(r0, v0, EPOCH, forces=[Gravity(ZonalGravity(2))])
     t = np.linspace(0.0, 86400.0, 1441)
     r, v = prop.propagate(t)
     m0 = gcrf_to_itrf(prop.epoch.jd_utc(0.0))  # pole-aligned axes frozen at the epoch
@@ -139,15 +139,15 @@ def test_stm_matches_finite_differences(leo):
     forces = [Gravity(ZonalGravity(6)), ThirdBody("moon")]
     kw = dict(rtol=1e-12, atol=1e-7)
     t = 3600.0
-    r, v, phi = CowellPropagator(r0, v0, EPOCH, forces, stm=True, **kw).propagate_with_stm(t)
-    r_plain, _ = CowellPropagator(r0, v0, EPOCH, forces, **kw).propagate(t)
+    r, v, phi = CowellPropagator(r0, v0, EPOCH, forces=forces, stm=True, **kw).propagate_with_stm(t)
+    r_plain, _ = CowellPropagator(r0, v0, EPOCH, forces=forces, **kw).propagate(t)
     np.testing.assert_allclose(r, r_plain, atol=1e-6)
     num = np.empty((6, 6))
     for j, h in enumerate([1.0] * 3 + [1e-3] * 3):
         dy = np.zeros(6)
         dy[j] = h
-        plus = CowellPropagator(r0 + dy[:3], v0 + dy[3:], EPOCH, forces, **kw).propagate(t)
-        minus = CowellPropagator(r0 - dy[:3], v0 - dy[3:], EPOCH, forces, **kw).propagate(t)
+        plus = CowellPropagator(r0 + dy[:3], v0 + dy[3:], EPOCH, forces=forces, **kw).propagate(t)
+        minus = CowellPropagator(r0 - dy[:3], v0 - dy[3:], EPOCH, forces=forces, **kw).propagate(t)
         num[:, j] = (np.concatenate(plus) - np.concatenate(minus)) / (2 * h)
     scale = np.max(np.abs(num), axis=0)
     assert np.max(np.abs(phi - num) / scale) < 1e-7
@@ -157,10 +157,9 @@ def test_stm_rk4_and_dop853_agree(leo):
     """The RK4 (5 s) and DOP853 STMs agree to 1e-7 of the matrix scale after 20 min."""
     r0, v0 = leo
     forces = [Gravity(ZonalGravity(2))]
-    _, _, p1 = CowellPropagator(r0, v0, EPOCH, forces, stm=True).propagate_with_stm([1200.0])
-    _, _, p2 = CowellPropagator(r0, v0, EPOCH, forces, stm=True, method="RK4", step=5.0).propagate_with_stm(
-        [1200.0]
-    )
+    _, _, p1 = CowellPropagator(r0, v0, EPOCH, forces=forces, stm=True).propagate_with_stm([1200.0])
+    rk4 = CowellPropagator(r0, v0, EPOCH, forces=forces, stm=True, method="RK4", step=5.0)
+    _, _, p2 = rk4.propagate_with_stm([1200.0])
     assert p1.shape == (1, 6, 6)
     assert np.max(np.abs(p1 - p2)) < 1e-7 * np.max(np.abs(p1))
 
@@ -203,7 +202,7 @@ def test_interpolated_ephemeris_matches_direct_evaluation():
 
 
 def test_from_elements_and_bad_inputs(leo):
-    prop = CowellPropagator.from_elements(7000e3, 0.01, 1.0, 0.3, 0.5, 0.2, EPOCH)
+    prop = CowellPropagator.from_elements(7000e3, 0.01, 1.0, 0.3, 0.5, nu=0.2, epoch=EPOCH)
     np.testing.assert_allclose(prop.r0, leo[0])
     with pytest.raises(ValueError, match="method"):
         CowellPropagator(*leo, EPOCH, method="Euler")

@@ -40,7 +40,7 @@ def _fit(forces, t, r_obs, iterations: int) -> np.ndarray:
     coef = np.polyfit(t[:7], r_obs[:7], 6)  # starting velocity from the first 24 min
     y = np.concatenate([r_obs[0], coef[-2]])
     for _ in range(iterations):
-        prop = CowellPropagator(y[:3], y[3:], EPOCH, forces, stm=True, rtol=1e-11, atol=1e-5)
+        prop = CowellPropagator(y[:3], y[3:], EPOCH, forces=forces, stm=True, rtol=1e-11, atol=1e-5)
         r, _, phi = prop.propagate_with_stm(t)
         res = r_obs - r
         y = y + np.linalg.lstsq(phi[:, :3, :].reshape(-1, 6), res.ravel(), rcond=None)[0]

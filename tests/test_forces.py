@@ -36,7 +36,7 @@ def test_drag_decay_rate_of_circular_equatorial_orbit():
     drag = Drag(atm, cd=2.2, area_to_mass=0.01)
     b = 2.2 * 0.01
     period = 2 * np.pi * np.sqrt(a0**3 / MU_EARTH)
-    prop = CowellPropagator(r0, v0, EPOCH, [Gravity(), drag], rtol=1e-11, atol=1e-5)
+    prop = CowellPropagator(r0, v0, EPOCH, forces=[Gravity(), drag], rtol=1e-11, atol=1e-5)
     r, v = prop.propagate(period)
     da_num = cartesian_to_keplerian(r, v).a - a0
 

@@ -5,13 +5,18 @@ Propagators are found by name in :data:`PROPAGATORS` and imported only when aske
 propagator whose module is absent gives a clear "not available" error instead of breaking
 ``import environment.orbit``. The classes are also importable by name from this package
 (``from environment.orbit import SGP4Propagator``).
+
+Every propagator starts the same way — ``from_tle(tle, **options)``, and for those that can
+start from an osculating state (:class:`StatePropagator`) ``from_state(r, v, epoch,
+**options)`` and ``from_elements(a, e, i, raan, argp, nu=... | mean_anomaly=...,
+epoch=..., **options)`` — with every option keyword-only (see :mod:`environment.orbit.base`).
 """
 
 from __future__ import annotations
 
 import importlib
 
-from environment.orbit.base import DecayError, EarthOrientation, Propagator
+from environment.orbit.base import DecayError, EarthOrientation, Propagator, StatePropagator
 from environment.orbit.tle import TLE, TLEError
 
 __all__ = [
@@ -20,6 +25,7 @@ __all__ = [
     "DecayError",
     "EarthOrientation",
     "Propagator",
+    "StatePropagator",
     "PROPAGATORS",
     "get_propagator",
     "available_propagators",

@@ -8,6 +8,28 @@ a decayed satellite raises :class:`DecayError` naming the time.
 
 Earth orientation: without data, UT1 = UTC and zero polar motion (see environment.frames);
 pass ``eop=EarthOrientation(dut1, xp, yp, lod)`` to a propagator for better.
+
+Starting a propagator: one calling convention for all. The data it starts from come first
+and positionally, then the epoch (unless the data carry it, as a TLE does); every option is
+keyword-only. That holds for the constructors — ``(r0, v0, epoch)`` Kepler and Cowell,
+``(mean, epoch)`` Brouwer–Lyddane, ``(mean_elements, epoch)`` DSST, ``(n, e, i, raan,
+argp, M, epoch)`` SGP, ``(tle)`` SGP4 — and for the common class methods:
+
+- ``cls.from_tle(tle, **options)``, every propagator;
+- ``cls.from_state(r, v, epoch, **options)`` from an osculating GCRF state, and
+  ``cls.from_elements(a, e, i, raan, argp, *, nu=... | mean_anomaly=..., epoch=...,
+  **options)`` from osculating Keplerian elements, for the propagators that can start from
+  an osculating state (:class:`StatePropagator`: Kepler, Brouwer–Lyddane, Cowell, DSST).
+  SGP and SGP4 take NORAD mean elements, which are not osculating elements, and have
+  neither.
+
+In :meth:`StatePropagator.from_elements` the anomaly and the epoch are keyword-only too, so
+that a true anomaly is never taken for a mean anomaly, nor an epoch for an angle.
+
+References
+----------
+Vallado, D. A., *Fundamentals of Astrodynamics and Applications*, 4th ed., 2013, §2.6
+(algorithm 10 COE2RV, the elements-to-state conversion of ``from_elements``).
 """
 
 from __future__ import annotations
@@ -18,9 +40,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from environment import frames
+from environment.orbit.elements import keplerian_to_cartesian, mean_to_true
 from environment.time import Epoch
 
-__all__ = ["DecayError", "EarthOrientation", "Propagator"]
+__all__ = ["DecayError", "EarthOrientation", "Propagator", "StatePropagator"]
 
 FRAMES = ("gcrf", "teme", "itrf")
 
@@ -119,3 +142,70 @@ class Propagator(ABC):
         if frame == "teme":
             return frames.gcrf_to_teme(r, v, jd, *eop)
         return frames.gcrf_to_itrf_state(r, v, jd, *eop)
+
+
+class StatePropagator(Propagator):
+    """A propagator that can start from an osculating state or osculating elements.
+
+    Subclasses implement :meth:`from_state` and set :attr:`default_mu`; they inherit
+    :meth:`from_elements`, so every such propagator takes its elements the same way.
+    """
+
+    default_mu: float
+    """GM (m³/s²) the propagator uses when its ``mu`` option is not given."""
+
+    @classmethod
+    @abstractmethod
+    def from_state(cls, r, v, epoch, **options) -> StatePropagator:
+        """Propagator whose osculating state at ``epoch`` is (r, v) (m, m/s, GCRF).
+
+        ``options`` are keyword-only and propagator-specific (see the class).
+        """
+
+    @classmethod
+    def central_gm(cls, options: dict) -> float:
+        """The GM (m³/s²) a propagator built with keyword ``options`` attracts with.
+
+        The ``mu`` option if given, else :attr:`default_mu`. :meth:`from_elements` turns
+        the elements into a state with this GM, so they are osculating two-body elements of
+        the propagator's own central field.
+        """
+        return float(options.get("mu", cls.default_mu))
+
+    @classmethod
+    def from_elements(cls, a, e, i, raan, argp, *, nu=None, mean_anomaly=None, epoch,
+                      **options) -> StatePropagator:
+        """Propagator from osculating Keplerian elements at ``epoch`` (GCRF axes).
+
+        Parameters
+        ----------
+        a : float
+            Semi-major axis, m.
+        e : float
+            Eccentricity, 0 ≤ e < 1.
+        i, raan, argp : float
+            Inclination, right ascension of the ascending node, argument of perigee, rad.
+        nu, mean_anomaly : float
+            True or mean anomaly at ``epoch``, rad: give exactly one (keyword-only).
+        epoch : str or datetime or Epoch
+            Instant of the elements, UTC (keyword-only).
+        **options
+            Keyword options of the propagator, passed to :meth:`from_state`.
+
+        The state is :func:`environment.orbit.elements.keplerian_to_cartesian` of the
+        elements with the propagator's own GM (:meth:`central_gm`).
+
+        Raises
+        ------
+        ValueError
+            For both or neither anomaly, e outside [0, 1) or a ≤ 0 (naming the value), or
+            whatever the propagator refuses in the state (e.g.
+            :class:`DecayError` for a perigee inside the Earth where it checks that).
+        """
+        if (nu is None) == (mean_anomaly is None):
+            raise ValueError(f"{cls.__name__}.from_elements: give exactly one of nu= (true "
+                             f"anomaly) and mean_anomaly=, got nu={nu!r}, mean_anomaly={mean_anomaly!r}")
+        if nu is None:
+            nu = mean_to_true(mean_anomaly, e)
+        r, v = keplerian_to_cartesian(a, e, i, raan, argp, nu, cls.central_gm(options))
+        return cls.from_state(r, v, epoch, **options)

@@ -70,7 +70,7 @@ import numpy as np
 from environment import constants as const
 from environment._checks import as_vectors
 from environment.orbit import elements as el
-from environment.orbit.base import DecayError, EarthOrientation, Propagator
+from environment.orbit.base import DecayError, EarthOrientation, StatePropagator
 
 __all__ = [
     "BrouwerLyddanePropagator",
@@ -491,7 +491,7 @@ def osculating_to_mean(r, v, field: ZonalField | None = None, sma: str = "energy
                      f"(last correction {err:.3e}); the orbit may be outside the theory's range")
 
 
-class BrouwerLyddanePropagator(Propagator):
+class BrouwerLyddanePropagator(StatePropagator):
     """Brouwer–Lyddane analytic propagator (zonal J2–J5, no drag), native frame GCRF.
 
     Build it from an osculating state (:meth:`from_state`), osculating elements
@@ -499,10 +499,10 @@ class BrouwerLyddanePropagator(Propagator):
 
     Parameters
     ----------
-    epoch : Epoch or str
-        Epoch of the mean elements, UTC.
     mean : MeanElements
         Brouwer mean elements at the epoch (m, rad; GCRF pole and equinox).
+    epoch : Epoch or str
+        Epoch of the mean elements, UTC.
     field : ZonalField, optional
         Zonal field (default EGM96 μ, R, J2…J5).
     eop : EarthOrientation, optional
@@ -522,8 +522,9 @@ class BrouwerLyddanePropagator(Propagator):
     """
 
     native_frame = "gcrf"
+    default_mu = const.EGM96_GM
 
-    def __init__(self, epoch, mean: MeanElements, field: ZonalField | None = None,
+    def __init__(self, mean: MeanElements, epoch, *, field: ZonalField | None = None,
                  eop: EarthOrientation | None = None):
         super().__init__(epoch, eop)
         self.field = field or ZonalField()
@@ -538,7 +539,7 @@ class BrouwerLyddanePropagator(Propagator):
         self._lp = _long_period(a, e, i, self.field)
 
     @classmethod
-    def from_state(cls, r, v, epoch, mu: float = const.EGM96_GM, re: float = const.EGM96_R,
+    def from_state(cls, r, v, epoch, *, mu: float = const.EGM96_GM, re: float = const.EGM96_R,
                    j2: float = const.J2, j3: float = const.J3, j4: float = const.J4, j5: float = const.J5,
                    eop: EarthOrientation | None = None, sma: str = "energy") -> BrouwerLyddanePropagator:
         """Propagator whose osculating state at ``epoch`` is (r, v) (GCRF, m and m/s).
@@ -556,23 +557,10 @@ class BrouwerLyddanePropagator(Propagator):
             raise ValueError(f"from_state: expected one state, r and v of shape (3,), "
                              f"got {r.shape}, {v.shape}")
         mean = osculating_to_mean(r, v, field, sma=sma)
-        return cls(epoch, MeanElements(*(float(x) for x in mean)), field, eop)
+        return cls(MeanElements(*(float(x) for x in mean)), epoch, field=field, eop=eop)
 
     @classmethod
-    def from_elements(cls, epoch, a, e, i, raan, argp, mean_anomaly, mu: float = const.EGM96_GM,
-                      re: float = const.EGM96_R, j2: float = const.J2, j3: float = const.J3,
-                      j4: float = const.J4, j5: float = const.J5,
-                      eop: EarthOrientation | None = None, sma: str = "energy") -> BrouwerLyddanePropagator:
-        """Propagator from *osculating* Keplerian elements at ``epoch`` (m, rad; GCRF).
-
-        Raises ValueError for e outside [0, 1) (naming e), DecayError for a perigee inside
-        the Earth, ValueError for a critical mean inclination.
-        """
-        r, v = el.keplerian_to_cartesian(a, e, i, raan, argp, el.mean_to_true(mean_anomaly, e), mu)
-        return cls.from_state(r, v, epoch, mu, re, j2, j3, j4, j5, eop, sma)
-
-    @classmethod
-    def from_tle(cls, tle, eop: EarthOrientation | None = None, sma: str = "energy",
+    def from_tle(cls, tle, *, eop: EarthOrientation | None = None, sma: str = "energy",
                  **field) -> BrouwerLyddanePropagator:
         """Propagator started from a TLE's SGP4 state at its epoch.
 

@@ -44,8 +44,7 @@ from scipy.integrate import solve_ivp
 
 from environment._checks import as_vectors, positive
 from environment.constants import MU_EARTH, WGS84_A, WGS84_B
-from environment.orbit.base import DecayError, EarthOrientation, Propagator
-from environment.orbit.elements import keplerian_to_cartesian
+from environment.orbit.base import DecayError, EarthOrientation, StatePropagator
 from environment.orbit.forces import Gravity
 
 __all__ = ["CowellPropagator"]
@@ -60,7 +59,7 @@ def _height(r: np.ndarray) -> np.ndarray:
     return rad - WGS84_A * WGS84_B / np.sqrt(WGS84_B**2 * (1.0 - s2) + WGS84_A**2 * s2)
 
 
-class CowellPropagator(Propagator):
+class CowellPropagator(StatePropagator):
     """Numerically integrated orbit under a list of force models (Cowell's method), GCRF.
 
     Parameters
@@ -97,8 +96,9 @@ class CowellPropagator(Propagator):
     """
 
     native_frame = "gcrf"
+    default_mu = MU_EARTH
 
-    def __init__(self, r0, v0, epoch, forces=None, method: str = "DOP853", rtol: float = 1e-10,
+    def __init__(self, r0, v0, epoch, *, forces=None, method: str = "DOP853", rtol: float = 1e-10,
                  atol: float = 1e-4, step: float = 10.0, min_altitude: float = 100e3, stm: bool = False,
                  eop: EarthOrientation | None = None):
         super().__init__(epoch, eop)
@@ -138,16 +138,24 @@ class CowellPropagator(Propagator):
         self._cache: dict[int, tuple[float, object, float | None]] = {}
 
     @classmethod
-    def from_elements(cls, a, e, i, raan, argp, nu, epoch, mu: float = MU_EARTH, **kwargs):
-        """Start from osculating Keplerian elements (m, rad; ``nu`` true anomaly) in GCRF axes.
+    def from_state(cls, r, v, epoch, **options) -> CowellPropagator:
+        """Integrated orbit from the state (r, v) (m, m/s, GCRF) at ``epoch``.
 
-        ``mu`` (m³/s²) is the GM the elements refer to; other arguments as the constructor.
+        The same as the constructor; ``options`` (``forces``, ``method``…) are keyword-only.
         """
-        r, v = keplerian_to_cartesian(a, e, i, raan, argp, nu, mu)
-        return cls(r, v, epoch, **kwargs)
+        return cls(r, v, epoch, **options)
 
     @classmethod
-    def from_tle(cls, tle, forces=None, eop: EarthOrientation | None = None, **kwargs):
+    def central_gm(cls, options: dict) -> float:
+        """GM (m³/s²) of the first :class:`~environment.orbit.forces.Gravity` in
+        ``options["forces"]``, else (the default point mass, or no gravity force at all)
+        :attr:`default_mu`, the WGS-84 GM; :meth:`from_elements` turns elements into a
+        state with it."""
+        forces = options.get("forces") or ()
+        return next((float(f.mu) for f in forces if isinstance(f, Gravity)), cls.default_mu)
+
+    @classmethod
+    def from_tle(cls, tle, *, forces=None, eop: EarthOrientation | None = None, **kwargs):
         """Start from the SGP4 state (WGS-72 constants) of a TLE at its epoch, in GCRF.
 
         The TLE's mean elements are turned into an osculating state by SGP4 at t = 0

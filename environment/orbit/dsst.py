@@ -39,7 +39,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from environment import constants as c
-from environment.orbit.base import DecayError, EarthOrientation, Propagator
+from environment.orbit.base import DecayError, EarthOrientation, StatePropagator
 from environment.orbit.dsst_forces import ThirdBody, ZonalField, earth_pole_gcrf
 from environment.orbit.dsst_theory import DSSTModel
 from environment.orbit.elements import cartesian_to_equinoctial
@@ -60,7 +60,7 @@ def _third_body(spec) -> ThirdBody:
     raise ValueError(f"third_bodies: {spec!r} is not 'sun', 'moon' or a ThirdBody")
 
 
-class DSSTPropagator(Propagator):
+class DSSTPropagator(StatePropagator):
     """Semianalytic propagator of mean equinoctial elements (DSST: first-order averaging and
     short-periodic terms, optional second-order zonal secular terms).
 
@@ -68,8 +68,8 @@ class DSSTPropagator(Propagator):
     ----------
     mean_elements : array_like, shape (6,)
         Mean equinoctial elements (a [m], h, k, p, q, lam [rad]) at the epoch, GCRF, I = +1
-        (see :class:`environment.orbit.elements.EquinoctialElements`). Use :meth:`from_state`
-        or :meth:`from_tle` to start from an osculating state.
+        (see :class:`environment.orbit.elements.EquinoctialElements`). Use :meth:`from_state`,
+        :meth:`from_elements` or :meth:`from_tle` to start from an osculating state.
     epoch : Epoch or str
         Epoch of the elements (UTC).
     zonal_degree : int
@@ -126,6 +126,7 @@ class DSSTPropagator(Propagator):
     """
 
     native_frame = "gcrf"
+    default_mu = c.EGM96_GM
 
     def __init__(self, mean_elements, epoch, *, zonal_degree: int = 6, zonal_axis="itrf",
                  drag=None, third_bodies=(), integrator: str = "rk4",
@@ -197,7 +198,7 @@ class DSSTPropagator(Propagator):
         v = as_vectors(v, "v")
         if r.shape != (3,) or v.shape != (3,):
             raise ValueError(f"from_state: expected one state, got r {r.shape}, v {v.shape}")
-        mu = options.get("mu", c.EGM96_GM)
+        mu = cls.central_gm(options)
         y_osc = np.array(cartesian_to_equinoctial(r, v, mu), dtype=float)
         prop = cls(y_osc, epoch, **options)
         mean0 = prop.model.osculating_to_mean(y_osc, 0.0)

@@ -18,7 +18,7 @@ import numpy as np
 from environment import frames
 from environment._checks import as_vectors, positive
 from environment.constants import MU_EARTH, R_EARTH
-from environment.orbit.base import DecayError, EarthOrientation, Propagator
+from environment.orbit.base import DecayError, EarthOrientation, StatePropagator
 from environment.orbit.elements import (
     cartesian_to_keplerian,
     keplerian_to_cartesian,
@@ -31,7 +31,7 @@ __all__ = ["KeplerPropagator"]
 TWO_PI = 2.0 * np.pi
 
 
-class KeplerPropagator(Propagator):
+class KeplerPropagator(StatePropagator):
     """Two-body propagator in GCRF.
 
     Parameters
@@ -64,7 +64,7 @@ class KeplerPropagator(Propagator):
 
     native_frame = "gcrf"
 
-    def __init__(self, r0, v0, epoch, mu: float = MU_EARTH, eop: EarthOrientation | None = None,
+    def __init__(self, r0, v0, epoch, *, mu: float = MU_EARTH, eop: EarthOrientation | None = None,
                  body_radius: float = R_EARTH):
         super().__init__(epoch, eop)
         r0 = as_vectors(r0, "r0")
@@ -89,27 +89,20 @@ class KeplerPropagator(Propagator):
         """(t_emerge, t_strike) in s since the epoch if the orbit meets the surface, else None."""
 
     # --- constructors -----------------------------------------------------------------
+    default_mu = MU_EARTH
+
     @classmethod
-    def from_elements(cls, a, e, i, raan, argp, *, nu=None, mean_anomaly=None, epoch,
-                      mu: float = MU_EARTH, eop: EarthOrientation | None = None) -> KeplerPropagator:
-        """Build from classical elements at ``epoch`` (GCRF; m and rad).
+    def from_state(cls, r, v, epoch, **options) -> KeplerPropagator:
+        """Two-body orbit through the state (r, v) (m, m/s, GCRF) at ``epoch``.
 
-        Give exactly one of ``nu`` (true anomaly) and ``mean_anomaly``.
-
-        Raises
-        ------
-        ValueError
-            For e outside [0, 1), a ≤ 0, or both/neither anomaly given.
+        The same as the constructor; ``options`` (``mu``, ``eop``, ``body_radius``) are
+        keyword-only. Inherited :meth:`~environment.orbit.base.StatePropagator.from_elements`
+        builds from classical elements.
         """
-        if (nu is None) == (mean_anomaly is None):
-            raise ValueError("from_elements: give exactly one of nu= and mean_anomaly=")
-        if nu is None:
-            nu = mean_to_true(mean_anomaly, e)
-        r, v = keplerian_to_cartesian(a, e, i, raan, argp, nu, mu)
-        return cls(r, v, epoch, mu=mu, eop=eop)
+        return cls(r, v, epoch, **options)
 
     @classmethod
-    def from_tle(cls, tle, mu: float = MU_EARTH, eop: EarthOrientation | None = None) -> KeplerPropagator:
+    def from_tle(cls, tle, *, mu: float = MU_EARTH, eop: EarthOrientation | None = None) -> KeplerPropagator:
         """Two-body orbit through the elements of a TLE.
 
         Approximation: the TLE's Kozai mean elements are taken as osculating two-body

@@ -38,14 +38,14 @@ class SGPPropagator(Propagator):
 
     Parameters
     ----------
-    epoch : Epoch or str
-        Epoch of the elements, UTC.
     mean_motion : float
         Mean (Kozai) mean motion n0, rad/s.
     eccentricity : float
         Mean eccentricity e0, 0 ≤ e0 < 1.
     inclination, raan, arg_perigee, mean_anomaly : float
         Mean elements i0, Ω0, ω0, M0 in TEME of epoch, rad.
+    epoch : Epoch or str
+        Epoch of the elements, UTC.
     ndot_over_2 : float
         ṅ0/2, rad/s².
     nddot_over_6 : float
@@ -72,13 +72,14 @@ class SGPPropagator(Propagator):
 
     def __init__(
         self,
-        epoch,
         mean_motion: float,
         eccentricity: float,
         inclination: float,
         raan: float,
         arg_perigee: float,
         mean_anomaly: float,
+        epoch,
+        *,
         ndot_over_2: float = 0.0,
         nddot_over_6: float = 0.0,
         eop: EarthOrientation | None = None,
@@ -129,17 +130,17 @@ class SGPPropagator(Propagator):
         self._lp = -0.5 * STR3_J3 / (2.0 * STR3_K2) * sin_i
 
     @classmethod
-    def from_tle(cls, tle, eop: EarthOrientation | None = None) -> SGPPropagator:
+    def from_tle(cls, tle, *, eop: EarthOrientation | None = None) -> SGPPropagator:
         """SGP propagator of a :class:`~environment.orbit.tle.TLE` (uses n0, ṅ/2, n̈/6)."""
         per_s = _REV_PER_DAY / _MIN  # rad/s per rev/day
         return cls(
-            tle.epoch,
             mean_motion=tle.mean_motion,
             eccentricity=tle.eccentricity,
             inclination=tle.inclination,
             raan=tle.raan,
             arg_perigee=tle.arg_perigee,
             mean_anomaly=tle.mean_anomaly,
+            epoch=tle.epoch,
             ndot_over_2=tle.ndot_over_2 * per_s / 1440.0 / _MIN,
             nddot_over_6=tle.nddot_over_6 * per_s / (1440.0 * _MIN) ** 2,
             eop=eop,

@@ -58,7 +58,7 @@ class SGP4Propagator(Propagator):
 
     native_frame = "teme"
 
-    def __init__(self, tle: TLE, gravity: str = "wgs72", eop: EarthOrientation | None = None):
+    def __init__(self, tle: TLE, *, gravity: str = "wgs72", eop: EarthOrientation | None = None):
         if not isinstance(tle, TLE):
             raise TypeError(f"SGP4Propagator: expected a TLE, got {type(tle).__name__}")
         if gravity not in GRAVITY_MODELS:
@@ -81,7 +81,7 @@ class SGP4Propagator(Propagator):
 
     @classmethod
     def from_tle(
-        cls, tle: TLE, gravity: str = "wgs72", eop: EarthOrientation | None = None
+        cls, tle: TLE, *, gravity: str = "wgs72", eop: EarthOrientation | None = None
     ) -> SGP4Propagator:
         """SGP4 propagator of ``tle`` with the gravity constants ``gravity`` (see GRAVITY_MODELS).
 

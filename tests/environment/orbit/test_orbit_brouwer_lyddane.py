@@ -186,8 +186,8 @@ def test_circular_and_equatorial_orbits_are_regular():
     cases = [(0.0, 0.7), (1e-9, 0.7), (0.001, 0.0), (0.001, 1e-9), (0.0, 0.0), (1e-9, 1e-9)]
     states = {}
     for e, i in cases:
-        p = BrouwerLyddanePropagator(EPOCH, MeanElements(base["a"], e, i, base["raan"], base["argp"],
-                                                          base["mean_anomaly"]))
+        p = BrouwerLyddanePropagator(MeanElements(base["a"], e, i, base["raan"], base["argp"],
+                                                  base["mean_anomaly"]), EPOCH)
         r, v = p.propagate(t)
         assert np.all(np.isfinite(r)) and np.all(np.isfinite(v))
         states[(e, i)] = r
@@ -220,17 +220,18 @@ def test_frames_and_shapes(orsted):
 def test_bad_input():
     r0, v0 = _leo700(0.0)
     with pytest.raises(ValueError, match="e=1.5"):
-        BrouwerLyddanePropagator.from_elements(EPOCH, 7.0e6, 1.5, 1.0, 0.0, 0.0, 0.0)
+        BrouwerLyddanePropagator.from_elements(7.0e6, 1.5, 1.0, 0.0, 0.0, mean_anomaly=0.0, epoch=EPOCH)
     with pytest.raises(ValueError, match="e="):
         BrouwerLyddanePropagator.from_state(r0, v0 * 1.6, EPOCH)  # hyperbolic
     with pytest.raises(DecayError, match="perigee radius"):
-        BrouwerLyddanePropagator.from_elements(EPOCH, 7.0e6, 0.2, 1.0, 0.0, 0.0, 0.0)
+        BrouwerLyddanePropagator.from_elements(7.0e6, 0.2, 1.0, 0.0, 0.0, mean_anomaly=0.0, epoch=EPOCH)
     with pytest.raises(ValueError, match="critical"):
-        BrouwerLyddanePropagator.from_elements(EPOCH, 7.0e6, 0.01, np.radians(63.4), 0.0, 0.0, 0.0)
+        BrouwerLyddanePropagator.from_elements(7.0e6, 0.01, np.radians(63.4), 0.0, 0.0,
+                                               mean_anomaly=0.0, epoch=EPOCH)
     with pytest.raises(ValueError, match="critical"):
-        BrouwerLyddanePropagator(EPOCH, MeanElements(7.0e6, 0.01, np.radians(116.6), 0.0, 0.0, 0.0))
+        BrouwerLyddanePropagator(MeanElements(7.0e6, 0.01, np.radians(116.6), 0.0, 0.0, 0.0), EPOCH)
     with pytest.raises(ValueError, match="retrograde equatorial"):
-        BrouwerLyddanePropagator(EPOCH, MeanElements(7.0e6, 0.01, np.radians(179.95), 0.0, 0.0, 0.0))
+        BrouwerLyddanePropagator(MeanElements(7.0e6, 0.01, np.radians(179.95), 0.0, 0.0, 0.0), EPOCH)
     with pytest.raises(ValueError, match="sma="):
         BrouwerLyddanePropagator.from_state(r0, v0, EPOCH, sma="bogus")
     with pytest.raises(ValueError, match="j2="):

@@ -73,8 +73,8 @@ def test_vectorised_equals_scalar(sgp):
 def test_without_drag_no_secular_decay():
     """Without drag the osculating a stays within J2 short-period size (~10 km) of the mean a."""
     tle = TLE.from_lines(LINE1, LINE2)
-    nodrag = SGPPropagator(tle.epoch, tle.mean_motion, tle.eccentricity, tle.inclination, tle.raan,
-                           tle.arg_perigee, tle.mean_anomaly)
+    nodrag = SGPPropagator(tle.mean_motion, tle.eccentricity, tle.inclination, tle.raan,
+                           tle.arg_perigee, tle.mean_anomaly, tle.epoch)
     r, v = nodrag.propagate(np.linspace(0.0, 86400.0, 500), frame="teme")
     mu = WGS72_MU
     a = 1.0 / (2.0 / np.linalg.norm(r, axis=1) - np.sum(v * v, axis=1) / mu)
@@ -101,8 +101,8 @@ def test_bad_input():
 def test_decay_names_the_time():
     tle = TLE.from_lines(LINE1, LINE2)
     # a strongly negative ndot/2 drives the mean-motion polynomial through zero
-    p = SGPPropagator(tle.epoch, tle.mean_motion, tle.eccentricity, tle.inclination, tle.raan,
-                      tle.arg_perigee, tle.mean_anomaly, ndot_over_2=-tle.mean_motion / 86400.0)
+    p = SGPPropagator(tle.mean_motion, tle.eccentricity, tle.inclination, tle.raan,
+                      tle.arg_perigee, tle.mean_anomaly, tle.epoch, ndot_over_2=-tle.mean_motion / 86400.0)
     p.propagate(0.0)
     with pytest.raises(DecayError, match="t=86400.0") as info:
         p.propagate([0.0, 86400.0, 90000.0])
