@@ -178,6 +178,19 @@ class UKF:
         """One-sigma attitude error about each body axis, rad (δp ≈ δθ for a = 1, f = 4)."""
         return np.sqrt(np.diag(self.P)[:3])
 
+    def covariance_ok(self) -> bool:
+        """True if ``P`` is finite and positive definite (a Cholesky factorisation succeeds).
+
+        The same health check, with the same meaning, as :meth:`estimators.MEKF.covariance_ok`:
+        an update can leave ``P`` finite but indefinite through rounding, and the next
+        :meth:`propagate` (whose sigma points need the Cholesky factor) would then fail.
+        """
+        try:
+            covariance(self.P, _N, "P")
+        except ValueError:
+            return False
+        return True
+
     # P is kept symmetric, so P.ravel() is also its column-major layout (FastFunction input).
     def propagate(self, omega_meas, dt: float) -> None:
         """Propagate the sigma points over ``dt`` (s) with the gyro rate ``omega_meas`` (rad/s).

@@ -85,3 +85,29 @@ def test_ukf_bad_inputs():
             cls([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U), bias0=[0.0, np.nan, 0.0])
         with pytest.raises(ValueError, match="q0: expected a non-zero quaternion"):
             cls([0, 0, 0, 0], GyroNoise(SIG_V, SIG_U))
+
+
+@pytest.mark.parametrize("cls", [UKF, MEKF])
+def test_covariance_ok_detects_lost_positive_definiteness(cls):
+    """covariance_ok: True through propagation and updates; False for an indefinite P whose
+    diagonal is still positive (eigenvalues 1e-4 ± 2e-4), a negative variance, a singular
+    P and a NaN. The UKF's and the MEKF's checks agree on every case."""
+    f = cls([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U))
+    assert f.covariance_ok()
+    f.propagate([0.0, 0.0, 0.01], 1.0)
+    f.update_magnetometer([2e-5, 0.0, 1e-5], [2e-5, 0.0, 1e-5], SIG_MAG)
+    assert f.covariance_ok()
+    good = f.P.copy()
+    indefinite = np.diag(np.full(6, 1e-4))
+    indefinite[0, 1] = indefinite[1, 0] = 2e-4
+    assert np.all(np.diag(indefinite) > 0) and np.linalg.eigvalsh(indefinite)[0] < 0
+    singular = good.copy()
+    singular[1] = singular[0]
+    singular[:, 1] = singular[:, 0]
+    negative = good.copy()
+    negative[0, 0] = -1e-9
+    for bad in (indefinite, singular, negative, np.full((6, 6), np.nan)):
+        f.P = bad
+        assert not f.covariance_ok()
+    f.P = good
+    assert f.covariance_ok()
