@@ -4,8 +4,9 @@ system compiler) and in CasADi's SX virtual machine.
 Every row is the best per-call time through the low-overhead path
 (:class:`symbolic.fast.FastFunction`, preallocated buffers), so it includes ~1 µs of Python
 call overhead; the plain ``casadi.Function`` call is listed once for comparison. The model
-is a 1U CubeSat with three wheels and all four disturbances. Aims (issue 5): compiled f
-≤ 2 µs, RK4 step ≤ 5 µs, per-step cost of a 1000-step mapaccum rollout ≤ 1 µs.
+is :func:`symbolic.example_spacecraft.demo_cubesat` (a 1U CubeSat with three wheels) with all
+four disturbances. Aims (issue 5): compiled f ≤ 2 µs, RK4 step ≤ 5 µs, per-step cost of a
+1000-step mapaccum rollout ≤ 1 µs.
 """
 
 from __future__ import annotations
@@ -14,32 +15,16 @@ import numpy as np
 
 from benchmarks._harness import Row, best_time
 from symbolic.environment_vector import pack_env
+from symbolic.example_spacecraft import demo_cubesat
 from symbolic.fast import FastFunction
 from symbolic.model import SpacecraftModel
-from symbolic.spacecraft import Spacecraft, Wheel
 
 DT = 0.1
 N_ROLL = 1000
 
 
-def _model() -> SpacecraftModel:
-    wheels = [Wheel(a, 2e-6, 1e-3, 600.0) for a in np.eye(3)]
-    sc = Spacecraft.cube(
-        0.1,
-        1.3,
-        com_offset=(0.002, -0.001, 0.003),
-        absorbed=0.5,
-        specular=0.3,
-        diffuse=0.2,
-        wheels=wheels,
-        max_dipole=(0.2, 0.2, 0.2),
-        residual_dipole=(1e-3, 0.0, 2e-3),
-    )
-    return SpacecraftModel(sc)
-
-
 def run() -> list[Row]:
-    model = _model()
+    model = SpacecraftModel(demo_cubesat())
     compiled = model.compile(dt=DT, rollout_steps=N_ROLL)
     x = np.array([0.5, 0.5, 0.5, 0.5, 0.03, -0.02, 0.01, 1e-4, 2e-4, -1e-4])
     u = np.array([0.05, 0.1, -0.08, 1e-4, -1e-4, 2e-4])

@@ -8,35 +8,20 @@ import pytest
 
 from symbolic import codegen
 from symbolic.environment_vector import pack_env
+from symbolic.example_spacecraft import demo_cubesat
 from symbolic.fast import FastFunction
 from symbolic.model import SpacecraftModel
-from symbolic.spacecraft import Spacecraft, Wheel
+from symbolic.spacecraft import Spacecraft
 
 DT = 0.1
 N_ROLL = 50
-
-
-def _model():
-    wheels = [Wheel(a, 2e-6, 1e-3, 600.0) for a in np.eye(3)]
-    sc = Spacecraft.cube(
-        0.1,
-        1.3,
-        com_offset=(0.002, -0.001, 0.003),
-        absorbed=0.5,
-        specular=0.3,
-        diffuse=0.2,
-        wheels=wheels,
-        max_dipole=(0.2, 0.2, 0.2),
-        residual_dipole=(1e-3, 0, 2e-3),
-    )
-    return SpacecraftModel(sc)
 
 
 @pytest.fixture(scope="module")
 def compiled(tmp_path_factory):
     if codegen.find_compiler() is None:
         pytest.skip("no C compiler on this machine")
-    model = _model()
+    model = SpacecraftModel(demo_cubesat())
     cache = tmp_path_factory.mktemp("leosim_cache")
     return model, model.compile(dt=DT, rollout_steps=N_ROLL, cache_dir=cache), cache
 
@@ -93,7 +78,7 @@ def test_cache_is_reused(compiled):
 
 
 def test_fallback_without_compiler(monkeypatch, tmp_path, point):
-    model = _model()
+    model = SpacecraftModel(demo_cubesat())
     x, u, env = point
     monkeypatch.setattr(codegen, "find_compiler", lambda: None)
     with pytest.warns(RuntimeWarning, match="no C compiler"):

@@ -38,49 +38,44 @@ VANGUARD = (
 DEG = math.pi / 180.0
 
 
-def test_orsted_every_field():
-    t = TLE.from_lines(*ORSTED)
-    assert t.satnum == 25635
-    assert t.classification == "U"
-    assert t.intl_designator == "99008B"
-    assert t.ndot_over_2 == pytest.approx(0.00002964, rel=1e-15)
-    assert t.nddot_over_6 == 0.0
-    assert t.bstar == pytest.approx(0.76752e-3, rel=1e-14)
-    assert t.ephemeris_type == 0
-    assert t.element_number == 533
-    assert t.inclination == pytest.approx(96.4789 * DEG, rel=1e-15)
-    assert t.raan == pytest.approx(110.2920 * DEG, rel=1e-15)
-    assert t.eccentricity == pytest.approx(0.0148581, rel=1e-15)
-    assert t.arg_perigee == pytest.approx(79.4653 * DEG, rel=1e-15)
-    assert t.mean_anomaly == pytest.approx(282.3232 * DEG, rel=1e-15)
-    assert t.mean_motion_rev_per_day == pytest.approx(14.43879506, rel=1e-15)
-    assert t.mean_motion == pytest.approx(14.43879506 * 2 * math.pi / 86400.0, rel=1e-15)
-    assert t.rev_number == 15575
-    assert t.name == ""
-    assert (t.line1, t.line2) == ORSTED
-    # epoch 2002 day 39.19776638 = 8 Feb 2002 + 0.19776638 d = 04:44:47.015232
-    assert t.epoch.isoformat() == "2002-02-08T04:44:47.015232Z"
+# Every field of two published sets, read off the columns of Spacetrack Report #3's layout.
+# Epochs: 2002 day 39.19776638 = 8 Feb 2002 + 0.19776638 d = 04:44:47.015232;
+# 2015 day 227 = 15 August, + 0.82608814 d = 19:49:34.015296.
+SETS = {"orsted": ORSTED, "aausat2": AAUSAT2}
+EVERY_FIELD = [  # attribute, Ørsted, AAUSAT-II
+    ("satnum", 25635, 32788),
+    ("intl_designator", "99008B", "08021F"),
+    ("element_number", 533, 999),
+    ("rev_number", 15575, 39549),
+    ("ndot_over_2", 0.00002964, 0.00001480),
+    ("inclination", 96.4789 * DEG, 97.6474 * DEG),
+    ("raan", 110.2920 * DEG, 275.2739 * DEG),
+    ("eccentricity", 0.0148581, 0.0011863),
+    ("arg_perigee", 79.4653 * DEG, 204.9398 * DEG),
+    ("mean_anomaly", 282.3232 * DEG, 155.1249 * DEG),
+    ("mean_motion_rev_per_day", 14.43879506, 14.92031413),
+    ("mean_motion", 14.43879506 * 2 * math.pi / 86400.0, 14.92031413 * 2 * math.pi / 86400.0),
+]
+BSTAR = {"orsted": 0.76752e-3, "aausat2": 0.15110e-3}
+EPOCH_ISO = {"orsted": "2002-02-08T04:44:47.015232Z", "aausat2": "2015-08-15T19:49:34.015296Z"}
 
 
-def test_aausat2_every_field():
-    t = TLE.from_lines(*AAUSAT2)
-    assert t.satnum == 32788
-    assert t.classification == "U"
-    assert t.intl_designator == "08021F"
-    assert t.ndot_over_2 == pytest.approx(0.00001480, rel=1e-15)
-    assert t.nddot_over_6 == 0.0
-    assert t.bstar == pytest.approx(0.15110e-3, rel=1e-14)
-    assert t.ephemeris_type == 0
-    assert t.element_number == 999
-    assert t.inclination == pytest.approx(97.6474 * DEG, rel=1e-15)
-    assert t.raan == pytest.approx(275.2739 * DEG, rel=1e-15)
-    assert t.eccentricity == pytest.approx(0.0011863, rel=1e-15)
-    assert t.arg_perigee == pytest.approx(204.9398 * DEG, rel=1e-15)
-    assert t.mean_anomaly == pytest.approx(155.1249 * DEG, rel=1e-15)
-    assert t.mean_motion_rev_per_day == pytest.approx(14.92031413, rel=1e-15)
-    assert t.rev_number == 39549
-    # 2015 day 227 = 15 August; 0.82608814 d = 19:49:34.015296
-    assert t.epoch.isoformat() == "2015-08-15T19:49:34.015296Z"
+@pytest.mark.parametrize("which", sorted(SETS))
+def test_every_field(which):
+    """Integers and strings exactly, decimals to 1e-15 relative (B*, with its implied
+    decimal point and exponent, to 1e-14), the epoch to the microsecond."""
+    column = 1 if which == "orsted" else 2
+    t = TLE.from_lines(*SETS[which])
+    for row in EVERY_FIELD:
+        name, value = row[0], row[column]
+        if isinstance(value, float):
+            assert getattr(t, name) == pytest.approx(value, rel=1e-15), name
+        else:
+            assert getattr(t, name) == value, name
+    assert t.bstar == pytest.approx(BSTAR[which], rel=1e-14)
+    assert t.epoch.isoformat() == EPOCH_ISO[which]
+    assert (t.classification, t.ephemeris_type, t.nddot_over_6, t.name) == ("U", 0, 0.0, "")
+    assert (t.line1, t.line2) == SETS[which]
 
 
 def test_negative_exponent_and_sign_fields():

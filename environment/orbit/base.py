@@ -30,6 +30,8 @@ References
 ----------
 Vallado, D. A., *Fundamentals of Astrodynamics and Applications*, 4th ed., 2013, §2.6
 (algorithm 10 COE2RV, the elements-to-state conversion of ``from_elements``).
+Vallado, D. A., Crawford, P., Hujsak, R. and Kelso, T. S., "Revisiting Spacetrack Report
+#3", AIAA 2006-6753, 2006 (the SGP4 state that ``StatePropagator.from_tle`` starts from).
 """
 
 from __future__ import annotations
@@ -148,7 +150,8 @@ class StatePropagator(Propagator):
     """A propagator that can start from an osculating state or osculating elements.
 
     Subclasses implement :meth:`from_state` and set :attr:`default_mu`; they inherit
-    :meth:`from_elements`, so every such propagator takes its elements the same way.
+    :meth:`from_elements` and :meth:`from_tle`, so every such propagator takes its elements
+    and its TLE the same way.
     """
 
     default_mu: float
@@ -161,6 +164,29 @@ class StatePropagator(Propagator):
 
         ``options`` are keyword-only and propagator-specific (see the class).
         """
+
+    @classmethod
+    def from_tle(cls, tle, **options) -> StatePropagator:
+        """Propagator through the SGP4 state of ``tle`` at its epoch.
+
+        A TLE's elements are SGP4 mean elements (Kozai, WGS-72, TEME), not this
+        propagator's: the osculating state SGP4 gives at the TLE epoch
+        (:class:`~environment.orbit.sgp4_propagator.SGP4Propagator`), rotated TEME → GCRF
+        with the ``eop`` option, is the state to start from (:meth:`from_state`, which
+        takes the keyword ``options``). Drag terms of the TLE (B*, ṅ) are not carried over.
+
+        Raises
+        ------
+        TypeError
+            If ``tle`` is not an :class:`environment.orbit.tle.TLE`.
+        ValueError
+            If SGP4 rejects the elements (the sgp4 error is named); :class:`DecayError` if
+            the satellite is below the surface at the epoch.
+        """
+        from environment.orbit.sgp4_propagator import SGP4Propagator
+
+        r, v = SGP4Propagator(tle, eop=options.get("eop")).propagate(0.0)
+        return cls.from_state(r, v, tle.epoch, **options)
 
     @classmethod
     def central_gm(cls, options: dict) -> float:

@@ -559,31 +559,6 @@ class BrouwerLyddanePropagator(StatePropagator):
         mean = osculating_to_mean(r, v, field, sma=sma)
         return cls(MeanElements(*(float(x) for x in mean)), epoch, field=field, eop=eop)
 
-    @classmethod
-    def from_tle(cls, tle, *, eop: EarthOrientation | None = None, sma: str = "energy",
-                 **field) -> BrouwerLyddanePropagator:
-        """Propagator started from a TLE's SGP4 state at its epoch.
-
-        The TLE's elements are SGP4 (Kozai, WGS-72, TEME) mean elements, not Brouwer's: the
-        osculating state SGP4 (the ``sgp4`` package, ``Satrec.twoline2rv``) gives at the TLE
-        epoch is rotated TEME → GCRF (:func:`environment.frames.teme_to_gcrf`) and taken as
-        the osculating state to start from (through
-        :class:`~environment.orbit.sgp4_propagator.SGP4Propagator`). ``field`` keywords (mu,
-        re, j2…j5) are passed to :meth:`from_state`.
-
-        Raises
-        ------
-        TypeError
-            If ``tle`` is not an :class:`environment.orbit.tle.TLE`.
-        ValueError
-            If SGP4 rejects the elements (the sgp4 error is named); :class:`DecayError` if
-            the satellite is below the surface at the epoch.
-        """
-        from environment.orbit.sgp4_propagator import SGP4Propagator
-
-        r, v = SGP4Propagator(tle, eop=eop).propagate(0.0)
-        return cls.from_state(r, v, tle.epoch, eop=eop, sma=sma, **field)
-
     def mean_elements(self, t) -> MeanElements:
         """Mean elements at ``t`` seconds since the epoch (secular motion only)."""
         t = np.asarray(t, float)

@@ -87,6 +87,8 @@ class CowellPropagator(StatePropagator):
     Notes
     -----
     The DOP853 solution is cached: force models must not be changed after construction.
+    :meth:`from_tle` starts from the TLE's SGP4 state; its B* is not turned into a drag
+    model, so pass ``forces`` (default point mass).
 
     Raises
     ------
@@ -153,28 +155,6 @@ class CowellPropagator(StatePropagator):
         state with it."""
         forces = options.get("forces") or ()
         return next((float(f.mu) for f in forces if isinstance(f, Gravity)), cls.default_mu)
-
-    @classmethod
-    def from_tle(cls, tle, *, forces=None, eop: EarthOrientation | None = None, **kwargs):
-        """Start from the SGP4 state (WGS-72 constants) of a TLE at its epoch, in GCRF.
-
-        The TLE's mean elements are turned into an osculating state by SGP4 at t = 0
-        (Vallado et al. 2006, :class:`~environment.orbit.sgp4_propagator.SGP4Propagator`)
-        and rotated TEME → GCRF. B* is
-        not translated into a drag model: pass ``forces`` (default point mass).
-
-        Raises
-        ------
-        TypeError
-            If ``tle`` is not an :class:`environment.orbit.tle.TLE`.
-        ValueError
-            If SGP4 rejects the elements (the sgp4 error code is named).
-        """
-        from environment.orbit.sgp4_propagator import SGP4Propagator
-
-        eop = eop or EarthOrientation()
-        r, v = SGP4Propagator(tle, eop=eop).propagate(0.0)
-        return cls(r, v, tle.epoch, forces=forces, eop=eop, **kwargs)
 
     # ------------------------------------------------------------------ equations of motion
     def _accelerations(self, t, r, v, jd):

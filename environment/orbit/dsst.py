@@ -208,28 +208,6 @@ class DSSTPropagator(StatePropagator):
         _check_elements(prop.mean0)
         return prop
 
-    @classmethod
-    def from_tle(cls, tle, **options) -> DSSTPropagator:
-        """Propagator through the SGP4 state of ``tle`` at its epoch (TEME → GCRF).
-
-        The TLE's own mean elements belong to SGP4's theory, not this one; the SGP4
-        osculating state at the epoch (through
-        :class:`~environment.orbit.sgp4_propagator.SGP4Propagator`) is converted to DSST
-        mean elements (:meth:`from_state`, which takes ``options``).
-
-        Raises
-        ------
-        TypeError
-            If ``tle`` is not an :class:`environment.orbit.tle.TLE`.
-        ValueError
-            If SGP4 rejects the elements (the sgp4 error is named); :class:`DecayError` if
-            the satellite is below the surface at the epoch.
-        """
-        from environment.orbit.sgp4_propagator import SGP4Propagator
-
-        r, v = SGP4Propagator(tle, eop=options.get("eop")).propagate(0.0)
-        return cls.from_state(r, v, tle.epoch, **options)
-
     # --- mean elements -------------------------------------------------------------------
     def _rates(self, t, y):
         """Mean rates; with ``second_order``, the J2² secular rates included."""
