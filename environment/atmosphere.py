@@ -6,11 +6,13 @@ Three models share one call, ``model.density(r_gcrf, jd_utc) -> rho`` (kg/m³, s
   a function of height only; above 1000 km the last layer (base 1000 km, H = 268 km)
   continues, as in Vallado's table, whose last band is open-ended.
 * :class:`HarrisPriester` — the modified Harris–Priester model of Montenbruck & Gill
-  (§3.5.2): tabulated minimum (antapex) and maximum (apex) density profiles for mean solar
-  activity, exponential interpolation in height, and the diurnal bulge whose apex lags the
-  Sun by 30° in right ascension at the Sun's declination. Defined 100–1000 km: above
-  1000 km it returns 0, as Montenbruck & Gill's code does; below 100 km it raises
-  ValueError (their code returns 0 there too, which would make a decaying orbit drag-free).
+  (§3.5.2): tabulated minimum (antapex) and maximum (apex) density profiles, exponential
+  interpolation in height, and the diurnal bulge whose apex lags the Sun by 30° in right
+  ascension at the Sun's declination. By default Montenbruck & Gill's table for mean solar
+  activity (100–1000 km); with ``f107=`` the GTDS tables for mean F10.7 = 65…275 sfu
+  (110–2000 km), interpolated log-linearly in F10.7. Above the table it returns 0, as
+  Montenbruck & Gill's code does; below it, it raises ValueError (their code returns 0
+  there too, which would make a decaying orbit drag-free).
 * :class:`NRLMSIS` — NRLMSIS 2.1 (or 2.0, or NRLMSISE-00) through the optional ``pymsis``
   package (``pip install leosim[msis]``), at fixed or per-instant solar and geomagnetic
   indices. No ceiling: MSIS models the exosphere and ``pymsis`` evaluates it at any height
@@ -28,12 +30,19 @@ Microcosm Press, §8.6, Table 8-4 (exponential atmosphere).
 Montenbruck, O. & Gill, E. (2000), *Satellite Orbits*, Springer, §3.5.2 and its table of
 Harris–Priester coefficients for mean solar activity; Harris, I. & Priester, W. (1962),
 J. Atmos. Sci. 19, 286–301.
+Long, A. C., Cappellari, J. O., Velez, C. E. & Fuchs, A. J. (eds.) (1989), *Goddard
+Trajectory Determination System (GTDS) Mathematical Theory, Revision 1*, NASA GSFC,
+FDD/552-89/001: the Harris–Priester density tables for ten solar-flux levels
+(``environment/data/harris_priester_gtds.csv``; provenance in ``environment/data/SOURCES.md``).
 Emmert, J. T. et al. (2021), "NRLMSIS 2.0", Earth Space Sci. 8, e2020EA001321;
 Emmert et al. (2022), NRLMSIS 2.1, JGR Space Phys. 127, e2022JA030896;
 pymsis, the Python interface to the NRL Fortran code (https://github.com/SWxTREC/pymsis).
 """
 
 from __future__ import annotations
+
+import functools
+from importlib import resources
 
 import numpy as np
 
@@ -153,6 +162,23 @@ _HP_TABLE = np.array(
 )
 
 
+@functools.lru_cache(maxsize=1)
+def _gtds_tables() -> tuple[np.ndarray, np.ndarray]:
+    """The GTDS Harris–Priester tables shipped as package data.
+
+    Returns the flux levels (K,) in sfu and the tables (K, M, 3) of rows (height km,
+    ρ_min, ρ_max in kg/km³), read from ``environment/data/harris_priester_gtds.csv``.
+    """
+    with (resources.files("environment") / "data" / "harris_priester_gtds.csv").open("r") as fh:
+        rows = np.loadtxt(fh, delimiter=",", comments="#")
+    fluxes, first = np.unique(rows[:, 0], return_index=True)
+    tables = rows[:, 1:].reshape(fluxes.size, -1, 3)
+    if not (np.array_equal(np.sort(first), first) and np.all(tables[:, :, 0] == tables[0, :, 0])):
+        raise ValueError("harris_priester_gtds.csv: every flux level must list the same heights, "
+                         "levels in increasing order")
+    return fluxes, tables
+
+
 class HarrisPriester:
     """Modified Harris–Priester atmosphere (Montenbruck & Gill 2000, §3.5.2).
 
@@ -169,12 +195,51 @@ class HarrisPriester:
     lag_deg : float
         Lag of the bulge apex behind the Sun in right ascension, degrees (30° standard).
     table : array_like, shape (M, 3), optional
-        Rows (height km, ρ_min, ρ_max in g/km³ = 1e-12 kg/m³), heights increasing: e.g. a
-        table for another solar-flux level. Default: Montenbruck & Gill's table for mean
-        solar activity (F10.7 ≈ 150), 100–1000 km. Only that table ships with leosim.
+        Rows (height km, ρ_min, ρ_max in g/km³ = 1e-12 kg/m³), heights increasing: a
+        user's own table. Default (and with neither ``table`` nor ``f107``): Montenbruck &
+        Gill's table for mean solar activity (F10.7 ≈ 150), 100–1000 km.
+    f107 : float, optional
+        Mean (81-day) F10.7 solar flux, sfu, 65 ≤ f107 ≤ 275: use the GTDS tables for that
+        activity, 110–2000 km (see Notes). Not together with ``table``.
+
+    Raises
+    ------
+    ValueError
+        For n ≤ 0, a non-finite lag, a malformed table, ``f107`` outside 65–275 sfu (or not
+        finite), or both ``table`` and ``f107``.
+    TypeError
+        If ``f107`` is not a number.
 
     Notes
     -----
+    *Solar activity.* GTDS tabulates ρ_min and ρ_max at 59 heights, 110–2000 km, for mean
+    F10.7 = 65, 75, 100, 125, 150, 175, 200, 225, 250 and 275 sfu
+    (:meth:`gtds_table`). For a flux between two levels F_a < F ≤ F_b the density at
+    each tabulated height is interpolated linearly in F10.7 in log ρ (geometric
+    interpolation), ρ = ρ_a^(1−w) · ρ_b^w with w = (F − F_a)/(F_b − F_a), separately for
+    ρ_min and ρ_max; the height interpolation then proceeds as above, so log ρ is bilinear
+    in (height, F10.7) inside each cell of the tables. At a tabulated flux the table is
+    used exactly; outside 65–275 sfu the tables give no support and ValueError is raised.
+    The sources found say nothing of how GTDS itself blends levels: FreeFlyer lists the
+    same ten levels, JAT selects the level at or below the flux (with a linear blend in ρ
+    left disabled), PHOENIX the nearest level. Interpolating log ρ is chosen because the
+    density varies roughly exponentially with exospheric temperature, itself near-linear in
+    F10.7, and because it fits the tables' own spacing: rebuilding each of the eight interior
+    levels from its two neighbours (twice the usual step) is good to 13.1 % (RMS 3.7 %) in
+    log ρ, against 31.9 % (RMS 8.3 %) linearly in ρ (tested). It keeps ρ continuous and,
+    where the tables are monotone in F10.7 (every height from 160 km up), monotone in F10.7.
+
+    *Which table.* GTDS's F = 150 table equals Montenbruck & Gill's at all 44 common
+    heights 120–800 km to the printed digits (tested); Montenbruck & Gill add a 100 km row
+    and have different rows at 840–1000 km, so ``HarrisPriester()`` and
+    ``HarrisPriester(f107=150)`` differ only below 120 km and above 800 km.
+
+    *Against NRLMSIS 2.1.* The tables vary with the flux about half as strongly as
+    NRLMSIS 2.1: the globally averaged ratio ρ(F = 250)/ρ(F = 75) (F10.7 = F10.7a, Ap = 4,
+    n = 2) is 7.6 at 400 km and 21 at 600 km, against NRLMSIS's 11.6–14.6 and 32–46 at the
+    March equinox and June solstice of 2024 — ratios of ratios 0.47–0.66 (tested within a
+    factor 2.5).
+
     The Sun comes from the low-precision ephemeris (0.01°, irrelevant at this model's
     accuracy). Right ascensions are measured about the GCRF z axis rather than the true
     pole of date (≤ 0.25° apart over 1990–2040), changing cos ψ by < 5e-3. Heights are
@@ -184,9 +249,14 @@ class HarrisPriester:
     ----------
     Montenbruck, O. & Gill, E. (2000), *Satellite Orbits*, §3.5.2.
     Harris, I. & Priester, W. (1962), J. Atmos. Sci. 19, 286.
+    Long, A. C. et al. (eds.) (1989), *GTDS Mathematical Theory, Rev. 1*, NASA GSFC
+    FDD/552-89/001 (the flux-dependent tables; digits as in NASA's JAT copy of the GTDS file,
+    see ``environment/data/SOURCES.md``).
+    a.i. solutions, FreeFlyer help, "Harris Priester Density Model" (the ten flux levels,
+    110–2000 km).
     """
 
-    def __init__(self, n: float = 2.0, lag_deg: float = 30.0, table=None):
+    def __init__(self, n: float = 2.0, lag_deg: float = 30.0, table=None, f107=None):
         n = float(n)
         if not (np.isfinite(n) and n > 0.0):
             raise ValueError(f"n={n!r}: the bulge exponent must be positive (2 to 6)")
@@ -194,7 +264,13 @@ class HarrisPriester:
         if not np.isfinite(float(lag_deg)):
             raise ValueError(f"lag_deg={lag_deg!r}: the bulge lag must be a finite angle in degrees")
         self.lag = np.radians(float(lag_deg))
-        tab = _HP_TABLE if table is None else np.asarray(table, dtype=float)
+        if f107 is not None and table is not None:
+            raise ValueError("give either table= (a user table) or f107= (the GTDS tables), not both")
+        self.f107 = None if f107 is None else self._check_f107(f107)
+        if self.f107 is not None:
+            tab = self.gtds_table(self.f107)
+        else:
+            tab = _HP_TABLE if table is None else np.asarray(table, dtype=float)
         if tab.ndim != 2 or tab.shape[1] != 3 or tab.shape[0] < 2:
             raise ValueError(f"table: expected rows (h km, rho_min, rho_max), got shape {tab.shape}")
         if (
@@ -212,14 +288,52 @@ class HarrisPriester:
         # Scale heights of each band for (min, max): H_i = (h_{i+1} − h_i) / ln(ρ_i / ρ_{i+1}).
         self._scale = np.diff(self._h)[:, None] / np.log(self._rho[:-1] / self._rho[1:])
 
+    @staticmethod
+    def _check_f107(f107) -> float:
+        try:
+            value = float(f107)
+        except (TypeError, ValueError):
+            raise TypeError(f"f107={f107!r}: expected a number (mean F10.7, sfu)") from None
+        fluxes, _ = _gtds_tables()
+        if not fluxes[0] <= value <= fluxes[-1]:  # also rejects NaN
+            raise ValueError(
+                f"f107={f107!r}: the GTDS Harris-Priester tables cover mean F10.7 from "
+                f"{fluxes[0]:g} to {fluxes[-1]:g} sfu"
+            )
+        return value
+
+    @staticmethod
+    def gtds_table(f107: float) -> np.ndarray:
+        """GTDS Harris–Priester table for mean F10.7 ``f107`` (sfu, 65–275).
+
+        Returns
+        -------
+        numpy.ndarray, shape (59, 3)
+            Rows (height km, ρ_min, ρ_max in g/km³), 110–2000 km, in the layout of the
+            ``table`` parameter: the tabulated level itself at 65, 75, 100, …, 275 sfu, else
+            the log-linear blend of the two bracketing levels (class Notes).
+        """
+        value = HarrisPriester._check_f107(f107)
+        fluxes, tables = _gtds_tables()
+        i = min(int(np.searchsorted(fluxes, value, side="right")) - 1, fluxes.size - 2)
+        w = (value - fluxes[i]) / (fluxes[i + 1] - fluxes[i])
+        # x**1.0 * y**0.0 == x exactly, so a tabulated level comes back unchanged.
+        rho = tables[i, :, 1:] ** (1.0 - w) * tables[i + 1, :, 1:] ** w
+        return np.column_stack([tables[i, :, 0], rho * 1.0e3])  # kg/km^3 -> g/km^3
+
+    @property
+    def table(self) -> np.ndarray:
+        """The table in use: rows (height km, ρ_min, ρ_max in g/km³), a copy."""
+        return np.column_stack([self._h / _KM, self._rho * 1.0e12])
+
     @property
     def floor(self) -> float:
-        """Lowest height of the table, m (100 km by default)."""
+        """Lowest height of the table, m (100 km for Montenbruck & Gill, 110 km for GTDS)."""
         return float(self._h[0])
 
     @property
     def ceiling(self) -> float:
-        """Highest height of the table, m (1000 km by default); the density above it is 0."""
+        """Highest height of the table, m (1000 km, or 2000 km for GTDS); above it ρ = 0."""
         return float(self._h[-1])
 
     def apex_direction(self, jd_utc) -> np.ndarray:
@@ -242,7 +356,8 @@ class HarrisPriester:
         Raises
         ------
         ValueError
-            For a height below 100 km (the table's floor, naming the height) or below 0 km.
+            For a height below the table's floor (100 km, or 110 km for the GTDS tables;
+            naming the height) or below 0 km.
         """
         r = as_vectors(r_gcrf, "r_gcrf")
         _, _, h = gcrf_to_geodetic(r, jd_utc)
@@ -255,7 +370,8 @@ class HarrisPriester:
         return np.where(h > self.ceiling, 0.0, rho)
 
     def __repr__(self) -> str:
-        return f"HarrisPriester(n={self.n:g}, lag_deg={np.degrees(self.lag):g})"
+        flux = "" if self.f107 is None else f", f107={self.f107:g}"
+        return f"HarrisPriester(n={self.n:g}, lag_deg={np.degrees(self.lag):g}{flux})"
 
 
 class NRLMSIS:

@@ -52,7 +52,10 @@ class EnvironmentConfig:
     eclipse : {"conical", "cylindrical"}
         Shadow model.
     f107, f107a, ap : float
-        Solar flux (sfu) and geomagnetic index for Harris-Priester / NRLMSIS.
+        Solar flux (sfu) and geomagnetic index. NRLMSIS takes all three (f107: daily F10.7
+        of the previous day; f107a: its 81-day mean). Harris-Priester takes ``f107`` alone,
+        as the mean flux of its GTDS tables (65-275 sfu, interpolated between levels; out of
+        range: ValueError when the sample is evaluated); the exponential model ignores them.
     """
 
     igrf_degree: int = 13
@@ -174,7 +177,9 @@ def _atmosphere(name: str, f107: float, f107a: float, ap: float):
     if name == "exponential":
         return atm.Exponential()
     if name == "harris-priester":
-        return atm.HarrisPriester()
+        # The GTDS tables at every flux, 150 sfu included, so that density varies
+        # continuously with f107 (Montenbruck & Gill's table is HarrisPriester()).
+        return atm.HarrisPriester(f107=f107)
     return atm.NRLMSIS(f107=f107, f107a=f107a, ap=ap)
 
 

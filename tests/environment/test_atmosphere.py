@@ -1,4 +1,4 @@
-"""Density models: Vallado's table, Montenbruck & Gill's Harris–Priester, NRLMSIS via pymsis."""
+"""Density models: Vallado's table, Harris–Priester (Montenbruck & Gill; GTDS flux tables), NRLMSIS."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from environment.constants import EARTH_MOON_MASS_RATIO, EARTH_ROTATION_RATE
 from environment.ephemeris import _jd_tdb
 from environment.frames import gcrf_to_geodetic, gcrf_to_itrf, gcrf_to_itrf_state, geodetic_to_itrf
 
-JD = 2460390.25  # 2024-03-21 18:00 UTC
+JD = 2460390.25  # 2024-03-20 18:00 UTC
 
 
 def _gcrf_from_geodetic(lat, lon, h, jd):
@@ -177,6 +177,154 @@ def test_harris_priester_custom_table():
     np.testing.assert_allclose(rho, [np.sqrt(200 * 40) * 1e-12, np.sqrt(100 * 10) * 1e-12], rtol=1e-6)
 
 
+# ------------------------------------------- Harris–Priester, GTDS flux-dependent tables --
+GTDS_FLUXES = [65, 75, 100, 125, 150, 175, 200, 225, 250, 275]
+# (F10.7 sfu, h km, rho_min, rho_max kg/km^3) as printed in the GTDS report (JAT's copy),
+# typed here independently of environment/data/harris_priester_gtds.csv.
+GTDS_PRINTED = [
+    (65, 110, 78.0, 78.0), (65, 400, 4.428e-4, 2.163e-3), (75, 400, 5.44e-4, 2.534e-3),
+    (75, 600, 1.109e-5, 1.137e-4), (100, 850, 2.0e-6, 1.3e-5), (125, 170, 0.7572, 0.8411),
+    (175, 300, 2.087e-2, 4.131e-2), (200, 1500, 5.0e-7, 2.25e-6), (225, 130, 7.956, 8.262),
+    (250, 400, 6.997e-3, 1.658e-2), (250, 600, 4.813e-4, 2.192e-3),
+    (275, 1000, 1.15e-5, 1.3e-4), (275, 2000, 2.3e-7, 1.25e-6),
+]
+
+
+def test_gtds_tables_printed_values_and_structure():
+    """Spot values equal the printed report exactly (after × 1000 to g/km³, 1e-12); ten
+    levels on one 59-height grid 110–2000 km (10/20/50/100 km steps)."""
+    for f, h, lo, hi in GTDS_PRINTED:
+        tab = HarrisPriester.gtds_table(f)
+        row = tab[tab[:, 0] == h][0]
+        np.testing.assert_allclose(row[1:], [lo * 1e3, hi * 1e3], rtol=1e-12, err_msg=f"F={f} h={h}")
+    grid = np.r_[110:301:10, 320:801:20, 850:1001:50, 1100:2001:100]
+    for f in GTDS_FLUXES:
+        tab = HarrisPriester.gtds_table(f)
+        np.testing.assert_array_equal(tab[:, 0], grid)
+        assert np.all(tab[:, 1] <= tab[:, 2]) and np.all(np.diff(tab[:, 1:], axis=0) < 0)
+    model = HarrisPriester(f107=100)
+    assert (model.floor, model.ceiling) == (110e3, 2000e3)
+
+
+def test_gtds_f150_equals_montenbruck_gill_120_to_800_km():
+    """GTDS's F10.7 = 150 table and Montenbruck & Gill's mean-activity table, two separate
+    transcriptions, agree at all 44 common heights 120–800 km, ρ_min and ρ_max, to the
+    printed digits (1e-12: unit conversion only). Outside that range they differ."""
+    gtds = HarrisPriester.gtds_table(150)
+    mg = HarrisPriester().table
+    common = np.intersect1d(gtds[:, 0], mg[:, 0])
+    band = common[(common >= 120) & (common <= 800)]
+    assert band.size == 44
+    pick = lambda tab, hs: tab[np.isin(tab[:, 0], hs)]  # noqa: E731
+    np.testing.assert_allclose(pick(gtds, band), pick(mg, band), rtol=1e-12)
+    assert mg[0, 0] == 100 and gtds[0, 0] == 110
+    assert pick(gtds, [1000])[0, 1] / pick(mg, [1000])[0, 1] == pytest.approx(1.9 / 1.15)
+
+
+@pytest.mark.parametrize("f107", [75, 250])
+def test_gtds_density_at_apex_and_antapex(f107):
+    """At a tabulated flux the model returns the printed ρ_max at the bulge apex and ρ_min
+    at the antapex (1e-6, the geodetic positioning), and equals a user table built from
+    :meth:`gtds_table` bit for bit at random points 110–2000 km."""
+    rows = [row for row in GTDS_PRINTED if row[0] == f107]
+    h = np.array([row[1] for row in rows]) * 1e3
+    apex = _apex_de421(JD)
+    model = HarrisPriester(f107=f107)
+    at_apex = _gcrf_at_height(np.tile(apex, (h.size, 1)), h, JD)
+    at_anti = _gcrf_at_height(np.tile(-apex, (h.size, 1)), h, JD)
+    np.testing.assert_allclose(model.density(at_apex, JD), [row[3] * 1e-9 for row in rows], rtol=1e-6)
+    np.testing.assert_allclose(model.density(at_anti, JD), [row[2] * 1e-9 for row in rows], rtol=1e-6)
+    rng = np.random.default_rng(21)
+    u = rng.normal(size=(300, 3))
+    r = _gcrf_at_height(u / np.linalg.norm(u, axis=1, keepdims=True), rng.uniform(110.5e3, 1999e3, 300), JD)
+    user = HarrisPriester(table=HarrisPriester.gtds_table(f107))
+    np.testing.assert_array_equal(model.density(r, JD), user.density(r, JD))
+
+
+def test_gtds_between_flux_levels():
+    """Between two levels: at each tabulated height ρ is the geometric blend of the
+    bracketing tables (1e-12); at random points it lies between the two bracketing models;
+    above 160 km it rises monotonically with F10.7 over 65–275 sfu."""
+    t175, t200 = HarrisPriester.gtds_table(175), HarrisPriester.gtds_table(200)
+    mid = HarrisPriester.gtds_table(187.5)
+    np.testing.assert_allclose(mid[:, 1:], np.sqrt(t175[:, 1:] * t200[:, 1:]), rtol=1e-12)
+    quarter = HarrisPriester.gtds_table(181.25)
+    np.testing.assert_allclose(quarter[:, 1:], t175[:, 1:] ** 0.75 * t200[:, 1:] ** 0.25, rtol=1e-12)
+
+    rng = np.random.default_rng(4)
+    n = 400
+    u = rng.normal(size=(n, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    h = np.exp(rng.uniform(np.log(110.5e3), np.log(1999e3), n))
+    r = _gcrf_at_height(u, h, JD)
+    lo, hi = (HarrisPriester(f107=f).density(r, JD) for f in (175, 200))
+    rho = HarrisPriester(f107=190).density(r, JD)
+    assert np.all(rho >= np.minimum(lo, hi) * (1 - 1e-12))
+    assert np.all(rho <= np.maximum(lo, hi) * (1 + 1e-12))
+
+    above = h > 160e3
+    fluxes = np.arange(65.0, 275.1, 5.0)
+    rho_f = np.array([HarrisPriester(f107=f).density(r[above], JD) for f in fluxes])
+    assert np.all(np.diff(rho_f, axis=0) > 0.0)
+
+
+def test_log_linear_flux_interpolation_fits_the_tables():
+    """The documented reason for interpolating log ρ in F10.7: rebuilding each of the eight
+    interior levels from its two neighbours (twice the normal step), ρ_min and ρ_max at all
+    59 heights, is good to ≤ 15 % (measured 13.1 %, RMS 3.7 %), against 31.9 % (RMS 8.3 %)
+    when ρ is blended linearly (log-linear is the better at 6 of the 8 levels)."""
+    tabs = np.stack([HarrisPriester.gtds_table(f)[:, 1:] for f in GTDS_FLUXES])
+    fl = np.array(GTDS_FLUXES, float)
+    w = ((fl[1:-1] - fl[:-2]) / (fl[2:] - fl[:-2]))[:, None, None]
+    geo = tabs[:-2] ** (1 - w) * tabs[2:] ** w
+    lin = (1 - w) * tabs[:-2] + w * tabs[2:]
+    err_geo = np.abs(geo / tabs[1:-1] - 1)
+    err_lin = np.abs(lin / tabs[1:-1] - 1)
+    assert err_geo.max() < 0.15
+    assert err_geo.max() < 0.5 * err_lin.max()
+    assert np.sqrt(np.mean(err_geo**2)) < 0.5 * np.sqrt(np.mean(err_lin**2))
+
+
+def test_gtds_bad_flux_and_limits():
+    for bad in (64.9, 275.5, 0.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match=rf"f107={bad!r}.*65 to 275 sfu"):
+            HarrisPriester(f107=bad)
+    with pytest.raises(TypeError, match="f107='high'"):
+        HarrisPriester(f107="high")
+    with pytest.raises(ValueError, match="not both"):
+        HarrisPriester(f107=150, table=HarrisPriester.gtds_table(150))
+    model = HarrisPriester(f107=150)
+    u = np.array([[1.0, 0.0, 0.0]])
+    assert model.density(_gcrf_at_height(u, np.array([2000.5e3]), JD), JD)[0] == 0.0
+    assert model.density(_gcrf_at_height(u, np.array([1999.5e3]), JD), JD)[0] > 0.0
+    with pytest.raises(ValueError, match=r"109\.000 km .*110 km"):
+        model.density(_gcrf_at_height(u, np.array([109.0e3]), JD), JD)
+    assert repr(model) == "HarrisPriester(n=2, lag_deg=30, f107=150)"
+
+
+def test_environment_sample_harris_priester_uses_f107():
+    """The scenario path: atmosphere "harris-priester" evaluates the GTDS tables at the
+    configured f107 (equal to HarrisPriester(f107=...) bit for bit), more solar flux
+    giving more density at 500 km; a flux outside the tables is a ValueError naming it."""
+    from environment.sample import EnvironmentConfig, environment_sample
+    from environment.time import Epoch
+
+    rng = np.random.default_rng(6)
+    u = rng.normal(size=(20, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    r = 6.878e6 * u
+    v = 7.6e3 * np.cross(u, [0.0, 0.0, 1.0])
+    t = np.linspace(0.0, 600.0, 20)
+    epoch = Epoch("2024-03-20T18:00:00")
+    rho = {f: environment_sample(t, r, v, epoch, EnvironmentConfig(atmosphere="harris-priester", albedo=False,
+                                                                   f107=f)).rho for f in (75.0, 250.0)}
+    jd = epoch.jd_utc(t)
+    np.testing.assert_array_equal(rho[250.0], HarrisPriester(f107=250.0).density(r, jd))
+    assert np.all(rho[250.0] > 3.0 * rho[75.0])
+    with pytest.raises(ValueError, match="f107=300.0"):
+        environment_sample(t, r, v, epoch, EnvironmentConfig(atmosphere="harris-priester", f107=300.0))
+
+
 # --------------------------------------------------------------------- NRLMSIS ---------
 # pymsis is an optional extra: only the tests that need it are skipped without it
 try:
@@ -237,7 +385,8 @@ def test_nrlmsis_bad_inputs(monkeypatch):
 
 
 # ----------------------------------------------------------------- all models -----------
-MODELS = [Exponential(), HarrisPriester(n=2), HarrisPriester(n=6)] + ([NRLMSIS()] if pymsis else [])
+MODELS = [Exponential(), HarrisPriester(n=2), HarrisPriester(n=6), HarrisPriester(f107=65),
+          HarrisPriester(n=6, f107=212.5)] + ([NRLMSIS()] if pymsis else [])
 
 
 @pytest.mark.parametrize("model", MODELS, ids=repr)
@@ -256,7 +405,7 @@ def test_below_surface_raises_naming_height(model):
 @given(
     lat=st.floats(-1.55, 1.55),
     lon=st.floats(-3.14, 3.14),
-    h1=st.floats(101e3, 980e3),
+    h1=st.floats(111e3, 980e3),  # above every table's floor (100 km M&G, 110 km GTDS)
     dh=st.floats(1e3, 300e3),
     day=st.floats(0.0, 10000.0),
 )
@@ -343,3 +492,23 @@ def test_bulge_apex_lag_matches_nrlmsis(jd):
     assert abs(peak_msis - peak_hp) <= 15.0
     for rho in (msis, hp):
         assert 1.5 < rho.max() / rho.min() < 5.0
+
+
+@needs_pymsis
+@pytest.mark.parametrize("jd", [2460390.25, 2460482.0])  # equinox, June solstice
+def test_gtds_solar_cycle_ratio_against_nrlmsis(jd):
+    """Globally averaged ρ(F10.7 = 250)/ρ(F10.7 = 75) at 400 and 600 km (n = 2; NRLMSIS 2.1
+    with F10.7 = F10.7a, Ap = 4): Harris–Priester's tables vary with the flux about half as
+    strongly as NRLMSIS 2.1 — the ratio of the two ratios lies within a factor 2.5 of 1
+    (measured 0.52 and 0.47 at the equinox, 0.65 and 0.66 at the solstice; the ratios
+    themselves 7.6 and 21 for Harris–Priester, 11.6–14.6 and 32–46 for NRLMSIS)."""
+    rng = np.random.default_rng(8)
+    n = 1000
+    lat = np.arcsin(rng.uniform(-1.0, 1.0, n))
+    lon = rng.uniform(-np.pi, np.pi, n)
+    for h_km in (400, 600):
+        r = _gcrf_from_geodetic(lat, lon, np.full(n, h_km * 1e3), jd)
+        hp = HarrisPriester(f107=250).density(r, jd).mean() / HarrisPriester(f107=75).density(r, jd).mean()
+        msis = NRLMSIS(250, 250, 4).density(r, jd).mean() / NRLMSIS(75, 75, 4).density(r, jd).mean()
+        assert hp > 5.0 and msis > 5.0
+        assert 1 / 2.5 < hp / msis < 2.5
