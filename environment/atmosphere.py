@@ -163,6 +163,7 @@ _HP_TABLE = np.array(
 
 
 @functools.lru_cache(maxsize=1)
+@functools.cache
 def _gtds_tables() -> tuple[np.ndarray, np.ndarray]:
     """The GTDS Harris–Priester tables shipped as package data.
 
@@ -301,6 +302,11 @@ class HarrisPriester:
                 f"{fluxes[0]:g} to {fluxes[-1]:g} sfu"
             )
         return value
+
+    @staticmethod
+    def gtds_flux_levels() -> np.ndarray:
+        """The mean F10.7 levels of the GTDS tables, sfu (65, 75, 100, …, 275)."""
+        return _gtds_tables()[0].copy()
 
     @staticmethod
     def gtds_table(f107: float) -> np.ndarray:

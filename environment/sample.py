@@ -53,9 +53,9 @@ class EnvironmentConfig:
         Shadow model.
     f107, f107a, ap : float
         Solar flux (sfu) and geomagnetic index. NRLMSIS takes all three (f107: daily F10.7
-        of the previous day; f107a: its 81-day mean). Harris-Priester takes ``f107`` alone,
-        as the mean flux of its GTDS tables (65-275 sfu, interpolated between levels; out of
-        range: ValueError when the sample is evaluated); the exponential model ignores them.
+        of the previous day; f107a: its 81-day mean). Harris-Priester takes ``f107a`` alone,
+        the mean flux its GTDS tables are indexed by (65-275 sfu, interpolated between
+        levels; out of range: ValueError here); the exponential model ignores them.
     """
 
     igrf_degree: int = 13
@@ -81,6 +81,13 @@ class EnvironmentConfig:
                 raise ValueError(f"albedo_reflectivity: expected 'toms', 'ceres' or a number, got {refl!r}")
         elif not 0.0 <= float(refl) <= 1.0:
             raise ValueError(f"albedo_reflectivity: a uniform value must be in [0, 1], got {refl!r}")
+        if self.atmosphere == "harris-priester":
+            from environment.atmosphere import HarrisPriester
+
+            levels = HarrisPriester.gtds_flux_levels()
+            if not levels[0] <= self.f107a <= levels[-1]:
+                raise ValueError(f"f107a: harris-priester's GTDS tables cover mean F10.7 "
+                                 f"{levels[0]:g}-{levels[-1]:g} sfu, got {self.f107a!r}")
         if not self.albedo_resolution > 0:
             raise ValueError(f"albedo_resolution: must be positive degrees, got {self.albedo_resolution!r}")
 
@@ -185,9 +192,9 @@ def _atmosphere(name: str, f107: float, f107a: float, ap: float):
     if name == "exponential":
         return atm.Exponential()
     if name == "harris-priester":
-        # The GTDS tables at every flux, 150 sfu included, so that density varies
-        # continuously with f107 (Montenbruck & Gill's table is HarrisPriester()).
-        return atm.HarrisPriester(f107=f107)
+        # The GTDS tables (indexed by the mean flux) at every level, 150 sfu included, so
+        # that density varies continuously with it (Montenbruck & Gill's is HarrisPriester()).
+        return atm.HarrisPriester(f107=f107a)
     return atm.NRLMSIS(f107=f107, f107a=f107a, ap=ap)
 
 

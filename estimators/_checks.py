@@ -46,6 +46,16 @@ def covariance(P, n: int, name: str = "P0") -> np.ndarray:
     return P
 
 
+def is_covariance(P, n: int) -> bool:
+    """Whether ``P`` is an (n, n) finite, positive-definite matrix (the filters' health check;
+    the same test as :func:`covariance`, without the exception)."""
+    try:
+        covariance(P, n, "P")
+    except ValueError:
+        return False
+    return True
+
+
 def gyro_step(omega_meas, dt) -> np.ndarray:
     """The measured rate (3,) rad/s of a propagation step of ``dt`` s, both checked."""
     if not (dt > 0.0 and math.isfinite(dt)):

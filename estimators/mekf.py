@@ -41,7 +41,7 @@ import casadi as ca
 import numpy as np
 from filterpy.kalman import update as kalman_update
 
-from estimators._checks import all_finite, covariance, gyro_step, unit_quaternion, vec3
+from estimators._checks import all_finite, covariance, gyro_step, is_covariance, unit_quaternion, vec3
 from estimators.gating import InnovationGate
 from symbolic.fast import FastFunction
 from symbolic.measurements import fine_sun_sensor_model, sun_sensor_cosine_model, vector_model
@@ -312,11 +312,7 @@ class MEKF:
 
     def covariance_ok(self) -> bool:
         """True if P is finite and positive definite (a Cholesky factorisation succeeds)."""
-        try:
-            np.linalg.cholesky(self.P)
-        except np.linalg.LinAlgError:
-            return False
-        return bool(np.all(np.isfinite(self.P)))
+        return is_covariance(self.P, self.n)
 
     # --- propagation --------------------------------------------------------------------
     # P is kept symmetric, so P.ravel() is also its column-major layout (FastFunction input).

@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints
 
-from estimators._checks import covariance, gyro_step, unit_quaternion, vec3
+from estimators._checks import covariance, gyro_step, is_covariance, unit_quaternion, vec3
 from estimators.gating import InnovationGate
 from estimators.mekf import GyroNoise, UpdateResult, farrenkopf_process_noise
 from symbolic.fast import FastFunction
@@ -185,11 +185,7 @@ class UKF:
         an update can leave ``P`` finite but indefinite through rounding, and the next
         :meth:`propagate` (whose sigma points need the Cholesky factor) would then fail.
         """
-        try:
-            covariance(self.P, _N, "P")
-        except ValueError:
-            return False
-        return True
+        return is_covariance(self.P, _N)
 
     # P is kept symmetric, so P.ravel() is also its column-major layout (FastFunction input).
     def propagate(self, omega_meas, dt: float) -> None:

@@ -10,7 +10,7 @@ SI once, here. An unknown key, a missing required key or an impossible value rai
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
 
@@ -50,13 +50,13 @@ class OrbitSpec:
 
     def build(self, epoch: Epoch):
         """The propagator object and the offset (s) from its epoch to ``epoch``."""
-        from environment.orbit import TLE
+        from environment.orbit import TLE, StatePropagator
 
         cls = _propagator_class(self.propagator)
         if self.tle is not None:
             prop = cls.from_tle(TLE.from_lines(*self.tle))
         else:
-            if not hasattr(cls, "from_elements"):
+            if not issubclass(cls, StatePropagator):  # SGP/SGP4 start from NORAD mean elements
                 raise ScenarioError(f"orbit.propagator: {self.propagator!r} needs a TLE, not elements")
             el = self.elements
             prop = cls.from_elements(el["a"], el["e"], el["i"], el["raan"], el["argp"], nu=el["nu"],
@@ -347,7 +347,11 @@ def _environment(t: Table) -> tuple[EnvironmentConfig, tuple, float]:
     except ValueError as exc:
         if isinstance(exc, ScenarioError):
             raise
-        raise t.error("albedo_reflectivity", str(exc)) from None
+        # EnvironmentConfig's messages start with the field's name ("f107a: ...")
+        key, _, message = str(exc).partition(": ")
+        if key not in {f.name for f in fields(EnvironmentConfig)}:
+            key, message = "albedo_reflectivity", str(exc)
+        raise t.error(key, message) from None
     albedo_step = t.number("albedo_step", "time", default=10.0, positive=True)
     d = t.table("disturbances")
     if d is None:

@@ -111,6 +111,35 @@ def test_elements_orbit_and_errors(tmp_path):
         Scenario.from_toml(write(tmp_path, bad))
 
 
+def test_elements_orbit_with_each_state_propagator(tmp_path):
+    """[orbit.elements] starts every propagator that takes elements (Brouwer-Lyddane and DSST
+    included), and each starts where Kepler does to within its mean-element conversion:
+    < 100 m (measured: Brouwer-Lyddane 0.8 m, DSST 12 m, Cowell 3e-9 m)."""
+    base = MINIMAL.replace(f"tle = {TLE!r}".replace("'", '"'), textwrap.dedent("""
+        [orbit.elements]
+        altitude_km = 600
+        eccentricity = 0.001
+        inclination_deg = 97.8
+        raan_deg = 10
+        """))
+    r0 = {}
+    for prop in ("kepler", "brouwer", "cowell", "dsst"):
+        text = base.replace("[orbit]\n", f'[orbit]\npropagator = "{prop}"\n', 1)
+        s = Scenario.from_toml(write(tmp_path, text))
+        assert s.orbit.propagator == prop
+        propagator, offset = s.orbit.build(s.epoch)
+        r0[prop] = propagator.propagate(np.array([offset]))[0][0]
+    for prop in ("brouwer", "cowell", "dsst"):
+        assert np.linalg.norm(r0[prop] - r0["kepler"]) < 100.0, prop
+
+
+def test_harris_priester_flux_outside_its_tables(tmp_path):
+    """A mean flux outside the GTDS tables (65-275 sfu) is an error naming the key."""
+    text = MINIMAL.replace('atmosphere = "exponential"', 'atmosphere = "harris-priester"\nf107a = 300')
+    with pytest.raises(ScenarioError, match=r"environment\.f107a: .*65-275 sfu, got 300.0 \(in .*foo.toml\)"):
+        Scenario.from_toml(write(tmp_path, text))
+
+
 def test_bad_toml_and_missing_file(tmp_path):
     with pytest.raises(ScenarioError, match="foo.toml: not valid TOML"):
         Scenario.from_toml(write(tmp_path, "[scenario\nname = 1"))

@@ -302,10 +302,10 @@ def test_gtds_bad_flux_and_limits():
     assert repr(model) == "HarrisPriester(n=2, lag_deg=30, f107=150)"
 
 
-def test_environment_sample_harris_priester_uses_f107():
+def test_environment_sample_harris_priester_uses_mean_flux():
     """The scenario path: atmosphere "harris-priester" evaluates the GTDS tables at the
-    configured f107 (equal to HarrisPriester(f107=...) bit for bit), more solar flux
-    giving more density at 500 km; a flux outside the tables is a ValueError naming it."""
+    configured mean flux f107a (equal to HarrisPriester(f107=...) bit for bit), more solar
+    flux giving more density at 500 km; a flux outside the tables is a ValueError naming it."""
     from environment.sample import EnvironmentConfig, environment_sample
     from environment.time import Epoch
 
@@ -317,12 +317,13 @@ def test_environment_sample_harris_priester_uses_f107():
     t = np.linspace(0.0, 600.0, 20)
     epoch = Epoch("2024-03-20T18:00:00")
     rho = {f: environment_sample(t, r, v, epoch, EnvironmentConfig(atmosphere="harris-priester", albedo=False,
-                                                                   f107=f)).rho for f in (75.0, 250.0)}
+                                                                   f107a=f)).rho for f in (75.0, 250.0)}
     jd = epoch.jd_utc(t)
     np.testing.assert_array_equal(rho[250.0], HarrisPriester(f107=250.0).density(r, jd))
     assert np.all(rho[250.0] > 3.0 * rho[75.0])
-    with pytest.raises(ValueError, match="f107=300.0"):
-        environment_sample(t, r, v, epoch, EnvironmentConfig(atmosphere="harris-priester", f107=300.0))
+    with pytest.raises(ValueError, match="f107a: .*65-275 sfu, got 300.0"):
+        EnvironmentConfig(atmosphere="harris-priester", f107a=300.0)
+    EnvironmentConfig(atmosphere="nrlmsis", f107a=300.0)  # NRLMSIS has no such limit
 
 
 # --------------------------------------------------------------------- NRLMSIS ---------
