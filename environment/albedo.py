@@ -187,8 +187,9 @@ class Albedo:
         self._w = (self.rho * self.area).ravel() / np.pi  # ρ A / π per cell
 
     # --- inputs ----------------------------------------------------------------------------
-    def _inputs(self, r_sat_gcrf, r_sun_gcrf, jd_utc):
-        """ITRF satellite positions, Sun unit vectors, solar irradiance, rotation matrices."""
+    def _inputs(self, r_sat_gcrf, r_sun_gcrf, jd_utc, rotation=None):
+        """ITRF satellite positions, Sun unit vectors, solar irradiance, rotation matrices
+        (``rotation``: the GCRF → ITRF matrices at ``jd_utc`` if the caller has them)."""
         r = as_vectors(r_sat_gcrf, "r_sat_gcrf")
         s = as_vectors(r_sun_gcrf, "r_sun_gcrf")
         jd = check_jd(jd_utc)
@@ -213,7 +214,7 @@ class Albedo:
         sn = np.linalg.norm(s, axis=-1)
         if np.any(sn < 1e3 * self.radius):
             raise ValueError(f"Albedo: r_sun_gcrf of length {float(sn.min()):.4g} m is not a Sun position")
-        m = gcrf_to_itrf(jd)
+        m = gcrf_to_itrf(jd) if rotation is None else np.broadcast_to(rotation, n + (3, 3))
         r_itrf = np.einsum("nij,nj->ni", m, r)
         s_itrf = np.einsum("nij,nj->ni", m, s / sn[:, None])
         e_sun = SOLAR_FLUX_1AU * (AU / sn) ** 2
@@ -357,12 +358,13 @@ class Albedo:
             out[sl] = np.einsum("nkm,nm->nk", cos_k, e)
         return out[0] if single else out
 
-    def cell_irradiance(self, r_sat_gcrf, r_sun_gcrf, jd_utc) -> np.ndarray:
+    def cell_irradiance(self, r_sat_gcrf, r_sun_gcrf, jd_utc, gcrf_to_itrf=None) -> np.ndarray:
         """Per-cell irradiance E_c at the satellite, W/m², shape (N, n_lat, n_lon) (or
         (n_lat, n_lon) for one instant), like the toolbox's albedo matrix: zero for cells
         that are dark or out of view. Memory grows as N × cells; use :meth:`flux` or
-        :meth:`irradiance` for long trajectories."""
-        r, s, e_sun, _, single = self._inputs(r_sat_gcrf, r_sun_gcrf, jd_utc)
+        :meth:`irradiance` for long trajectories. ``gcrf_to_itrf`` (N, 3, 3): the
+        :func:`environment.frames.gcrf_to_itrf` matrices at ``jd_utc``, if already known."""
+        r, s, e_sun, _, single = self._inputs(r_sat_gcrf, r_sun_gcrf, jd_utc, gcrf_to_itrf)
         cells = np.arange(self._n.shape[0])
         e, _, _ = self._cell_terms(r, s, e_sun, cells, prune=False)
         e = e.reshape((r.shape[0],) + self.rho.shape)

@@ -333,7 +333,8 @@ def albedo_sources(t, r, r_sun, jd_utc, config: EnvironmentConfig, gcrf_to_itrf=
 
     model = _albedo_model(config.albedo_reflectivity, config.albedo_resolution)
     r = np.atleast_2d(as_vectors(r, "r"))
-    e = np.asarray(model.cell_irradiance(r, np.atleast_2d(r_sun), np.atleast_1d(jd_utc)))
+    rot = frames.gcrf_to_itrf(np.atleast_1d(jd_utc)) if gcrf_to_itrf is None else gcrf_to_itrf
+    e = np.asarray(model.cell_irradiance(r, np.atleast_2d(r_sun), np.atleast_1d(jd_utc), rot))
     e = e.reshape(r.shape[0], -1)
     n = r.shape[0]
     lit = e > 0.0
@@ -347,7 +348,6 @@ def albedo_sources(t, r, r_sun, jd_utc, config: EnvironmentConfig, gcrf_to_itrf=
     order[rows, slot] = cols
     la, lo = np.meshgrid(model.lat, model.lon, indexing="ij")
     cells = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], axis=-1).reshape(-1, 3)
-    rot = frames.gcrf_to_itrf(np.atleast_1d(jd_utc)) if gcrf_to_itrf is None else gcrf_to_itrf
     pos = model.radius * np.einsum("nji,nmj->nmi", rot, cells[order])  # GCRF cell centres
     d = pos - r[:, None, :]
     d /= np.linalg.norm(d, axis=2, keepdims=True)

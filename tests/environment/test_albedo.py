@@ -130,6 +130,7 @@ def test_per_cell_weighting():
     zenith = r / np.linalg.norm(r)
     assert al.irradiance(r, sun, JD, zenith)[0] == 0.0
     e = al.cell_irradiance(r, sun, JD).ravel()  # (cells,)
+    np.testing.assert_array_equal(al.cell_irradiance(r, sun, JD, M).ravel(), e)  # M given
     la, lo = np.meshgrid(al.lat, al.lon, indexing="ij")
     cells_itrf = R * np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], -1)
     cells = cells_itrf.reshape(-1, 3) @ M  # rows: M.T @ p, i.e. to GCRF
