@@ -358,14 +358,58 @@ class Albedo:
             out[sl] = np.einsum("nkm,nm->nk", cos_k, e)
         return out[0] if single else out
 
-    def cell_irradiance(self, r_sat_gcrf, r_sun_gcrf, jd_utc, gcrf_to_itrf=None) -> np.ndarray:
+    def cell_irradiance(self, r_sat_gcrf, r_sun_gcrf, jd_utc) -> np.ndarray:
         """Per-cell irradiance E_c at the satellite, W/m², shape (N, n_lat, n_lon) (or
         (n_lat, n_lon) for one instant), like the toolbox's albedo matrix: zero for cells
         that are dark or out of view. Memory grows as N × cells; use :meth:`flux` or
-        :meth:`irradiance` for long trajectories. ``gcrf_to_itrf`` (N, 3, 3): the
-        :func:`environment.frames.gcrf_to_itrf` matrices at ``jd_utc``, if already known."""
-        r, s, e_sun, _, single = self._inputs(r_sat_gcrf, r_sun_gcrf, jd_utc, gcrf_to_itrf)
+        :meth:`irradiance` for long trajectories."""
+        r, s, e_sun, _, single = self._inputs(r_sat_gcrf, r_sun_gcrf, jd_utc)
         cells = np.arange(self._n.shape[0])
         e, _, _ = self._cell_terms(r, s, e_sun, cells, prune=False)
         e = e.reshape((r.shape[0],) + self.rho.shape)
         return e[0] if single else e
+
+    def cell_sources(self, r_sat_gcrf, r_sun_gcrf, jd_utc, gcrf_to_itrf=None):
+        """The lit cells each instant sees, as point sources (attitude independent).
+
+        Parameters
+        ----------
+        r_sat_gcrf, r_sun_gcrf, jd_utc :
+            As in :meth:`flux`, N instants.
+        gcrf_to_itrf : array_like, shape (N, 3, 3), optional
+            :func:`environment.frames.gcrf_to_itrf` at ``jd_utc``, if the caller has it.
+
+        Returns
+        -------
+        irradiance : numpy.ndarray, shape (N, M)
+            ``E_c`` of each visible lit cell, W/m² on a surface facing it, packed first in
+            each row and zero-padded to the largest count ``M``.
+        direction : numpy.ndarray, shape (N, M, 3)
+            Unit vectors satellite → cell centre, GCRF (zero where padded).
+
+        Notes
+        -----
+        A surface of unit normal ``n`` receives ``Σ_c E_c max(0, n·d̂_c)``, which is
+        :meth:`irradiance`; only the cells a pre-selection finds in view are evaluated, so
+        this is much cheaper than :meth:`cell_irradiance` on a fine grid.
+        """
+        r, s, e_sun, m, _ = self._inputs(r_sat_gcrf, r_sun_gcrf, jd_utc, gcrf_to_itrf)
+        n = r.shape[0]
+        parts, width = [], 1
+        for rows, cells in self._blocks(r, 3):
+            e, inv_d, nc = self._cell_terms(r[rows], s[rows], e_sun[rows], cells)
+            lit = e > 0.0
+            order = np.argsort(~lit, axis=1, kind="stable")[:, :max(1, int(lit.sum(axis=1).max()))]
+            e = np.take_along_axis(e, order, axis=1)
+            inv_d = np.take_along_axis(inv_d, order, axis=1)
+            d = (self.radius * nc[order] - r[rows][:, None, :]) * inv_d[..., None]
+            parts.append((rows, e, d))
+            width = max(width, e.shape[1])
+        irr = np.zeros((n, width))
+        direction = np.zeros((n, width, 3))
+        for rows, e, d in parts:
+            irr[rows, :e.shape[1]] = e
+            direction[rows, :e.shape[1]] = d
+        direction = np.einsum("nji,nmj->nmi", m, direction)  # ITRF → GCRF
+        direction[irr == 0.0] = 0.0
+        return irr, direction

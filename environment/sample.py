@@ -329,27 +329,7 @@ def albedo_sources(t, r, r_sun, jd_utc, config: EnvironmentConfig, gcrf_to_itrf=
     gcrf_to_itrf : (N, 3, 3), optional
         :func:`environment.frames.gcrf_to_itrf` at ``jd_utc`` if the caller has it already.
     """
-    from environment import frames
-
     model = _albedo_model(config.albedo_reflectivity, config.albedo_resolution)
     r = np.atleast_2d(as_vectors(r, "r"))
-    rot = frames.gcrf_to_itrf(np.atleast_1d(jd_utc)) if gcrf_to_itrf is None else gcrf_to_itrf
-    e = np.asarray(model.cell_irradiance(r, np.atleast_2d(r_sun), np.atleast_1d(jd_utc), rot))
-    e = e.reshape(r.shape[0], -1)
-    n = r.shape[0]
-    lit = e > 0.0
-    counts = lit.sum(axis=1)
-    m = max(1, int(counts.max()))
-    rows, cols = np.nonzero(lit)  # row by row, so each row's lit cells are packed in order
-    slot = np.arange(rows.size) - np.repeat(np.cumsum(counts) - counts, counts)
-    irr = np.zeros((n, m))
-    irr[rows, slot] = e[rows, cols]
-    order = np.zeros((n, m), dtype=int)
-    order[rows, slot] = cols
-    la, lo = np.meshgrid(model.lat, model.lon, indexing="ij")
-    cells = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], axis=-1).reshape(-1, 3)
-    pos = model.radius * np.einsum("nji,nmj->nmi", rot, cells[order])  # GCRF cell centres
-    d = pos - r[:, None, :]
-    d /= np.linalg.norm(d, axis=2, keepdims=True)
-    d[irr == 0.0] = 0.0
+    irr, d = model.cell_sources(r, np.atleast_2d(r_sun), np.atleast_1d(jd_utc), gcrf_to_itrf)
     return AlbedoSources(np.atleast_1d(np.asarray(t, dtype=float)), irr, d)

@@ -130,7 +130,6 @@ def test_per_cell_weighting():
     zenith = r / np.linalg.norm(r)
     assert al.irradiance(r, sun, JD, zenith)[0] == 0.0
     e = al.cell_irradiance(r, sun, JD).ravel()  # (cells,)
-    np.testing.assert_array_equal(al.cell_irradiance(r, sun, JD, M).ravel(), e)  # M given
     la, lo = np.meshgrid(al.lat, al.lon, indexing="ij")
     cells_itrf = R * np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], -1)
     cells = cells_itrf.reshape(-1, 3) @ M  # rows: M.T @ p, i.e. to GCRF
@@ -252,3 +251,29 @@ def test_bad_inputs():
         al.flux(u * 7e6, sun, JD * 86400.0)
     with pytest.raises(ValueError, match="same N instants"):
         al.flux(np.tile(u * 7e6, (3, 1)), sun, [JD, JD])
+
+
+def test_cell_sources_are_the_visible_lit_cells():
+    """The pruned point sources hold exactly the non-zero cells of cell_irradiance (same
+    total, 1e-12 relative), unit directions towards the cell centres, and reproduce
+    irradiance() on random normals (1e-10), along an arc from day side to night side."""
+    al = Albedo("toms", 5)
+    u, sun = _sub_solar_case(lat=0.2, lon=0.4)
+    axis = np.cross(u, [0.0, 0.0, 1.0])
+    axis /= np.linalg.norm(axis)
+    ang = np.linspace(0.0, 2.2, 40)  # past the terminator: the last instants see no lit cell
+    r = (R + 630e3) * (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * axis)
+    sun = np.broadcast_to(sun, r.shape)
+    jd = np.full(ang.size, JD)
+    irr, d = al.cell_sources(r, sun, jd)
+    full = al.cell_irradiance(r, sun, jd).reshape(ang.size, -1)
+    np.testing.assert_array_equal((irr > 0).sum(axis=1), (full > 0).sum(axis=1))
+    np.testing.assert_allclose(irr.sum(axis=1), full.sum(axis=1), rtol=1e-12)
+    assert (full[-1] == 0).all() and (irr[-1] == 0).all() and (d[-1] == 0).all()
+    lit = irr > 0
+    np.testing.assert_allclose(np.linalg.norm(d[lit], axis=-1), 1.0, rtol=1e-12)
+    rng = np.random.default_rng(4)
+    n = rng.normal(size=(ang.size, 6, 3))
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    from_sources = np.einsum("nkm,nm->nk", np.maximum(np.einsum("nki,nmi->nkm", n, d), 0.0), irr)
+    np.testing.assert_allclose(from_sources, al.irradiance(r, sun, jd, n), rtol=1e-10, atol=1e-12)
