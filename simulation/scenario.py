@@ -106,6 +106,24 @@ class FSWSpec:
         return factory(**self.options)
 
 
+
+def step_nesting_error(dt: float, env_step: float, fsw_period: float,
+                       log_period: float) -> tuple[str, str] | None:
+    """``(key, message)`` for the first time step that does not nest, else None.
+
+    The environment step and the flight-software period must be whole multiples of the
+    dynamics step ``dt``, and the logging period of the flight-software period (all s).
+    """
+    for key, big, small, what in (
+        ("environment_step", env_step, dt, "dynamics_step"),
+        ("fsw_rate", fsw_period, dt, "dynamics_step"),
+        ("log_rate", log_period, fsw_period, "the flight-software period"),
+    ):
+        ratio = big / small
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            return key, f"its period {big:g} s must be a whole multiple of {what} ({small:g} s)"
+    return None
+
 @dataclass(frozen=True)
 class Scenario:
     """One simulation run (SI units, GCRF, quaternions body → GCRF scalar first).
@@ -126,8 +144,8 @@ class Scenario:
     seed : int
         Seeds every random draw of the run.
     env_step : float
-        The environment sample is evaluated exactly every ``env_step`` s (a divisor of the
-        flight-software period, a multiple of ``dt``) and interpolated to the dynamics grid
+        The environment sample is evaluated exactly every ``env_step`` s (a multiple of
+        ``dt``) and interpolated to the dynamics grid
         (:meth:`environment.sample.EnvironmentSample.interpolate`); ``env_step == dt``
         evaluates it at every dynamics step.
     albedo_step : float
@@ -172,6 +190,11 @@ class Scenario:
     detumble_rate: float
     settle_time: float
     acquisition_time: float = 0.0
+
+    def __post_init__(self):
+        bad = step_nesting_error(self.dt, self.env_step, self.fsw_period, self.log_period)
+        if bad is not None:
+            raise ValueError(f"scenario time steps: {bad[0]}: {bad[1]}")
 
     @property
     def substeps(self) -> int:
@@ -225,14 +248,9 @@ class Scenario:
         log_rate = tm.number("log_rate", "frequency", default=fsw_rate, positive=True)
         env_step = tm.number("environment_step", "time", default=dt, positive=True)
         fsw_period, log_period = 1.0 / fsw_rate, 1.0 / log_rate
-        for key, big, small, what in (
-            ("environment_step", env_step, dt, "dynamics_step"),
-            ("fsw_rate", fsw_period, env_step, "environment_step"),
-            ("log_rate", log_period, fsw_period, "the flight-software period"),
-        ):
-            ratio = big / small
-            if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-                raise tm.error(key, f"its period {big:g} s must be a whole multiple of {what} ({small:g} s)")
+        bad = step_nesting_error(dt, env_step, fsw_period, log_period)
+        if bad is not None:
+            raise tm.error(*bad)
         tm.finish()
 
         orbit = _orbit(root.table("orbit", required=True))

@@ -138,16 +138,6 @@ def _generators(seed: int) -> dict[str, np.random.Generator]:
     return gens
 
 
-def _check_grid(scn: Scenario) -> None:
-    """The time steps must nest: dt | env_step | fsw_period | log_period (whole multiples)."""
-    for big, small, what in ((scn.env_step, scn.dt, "env_step / dt"),
-                             (scn.fsw_period, scn.env_step, "fsw_period / env_step"),
-                             (scn.log_period, scn.fsw_period, "log_period / fsw_period")):
-        ratio = big / small
-        if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * ratio):
-            raise ValueError(f"scenario time steps: {what} = {ratio:g} must be a whole number")
-
-
 def _check_commands(cmd, nw: int, t: float) -> None:
     """Reject commands of the wrong shape or with NaN, naming the field and the time."""
     d, w = getattr(cmd, "dipole", None), getattr(cmd, "wheel_torque", None)
@@ -171,7 +161,10 @@ class _Chunk:
         period, dt = scn.fsw_period, scn.dt
         nsub, every = scn.substeps, scn.env_every
         t_grid = (i0 * nsub + np.arange(n * nsub + 1)) * dt
-        t_env = t_grid[::every]
+        # the exact samples: every `every` dynamics steps from the chunk start, the last one
+        # at or past its end (the environment step need not divide the flight-software period)
+        m = -(-(n * nsub) // every)
+        t_env = (i0 * nsub + np.arange(m + 1) * every) * dt
         r, v = propagator.propagate(t_env + offset)
         env = environment_sample(t_env, r, v, scn.epoch, scn.environment)
         if every > 1:
@@ -231,7 +224,6 @@ def run(scenario: Scenario, progress: bool = True, flight_software=None, compile
 
     wall0 = time.perf_counter()
     scn = scenario
-    _check_grid(scn)
     sc_cfg = scn.spacecraft
     spacecraft = sc_cfg.to_spacecraft()
     model = SpacecraftModel(spacecraft, disturbances=scn.disturbances)

@@ -76,7 +76,11 @@ def test_minimal_file_and_suffixes(tmp_path):
     (("inertia = [0.002, 0.002, 0.002]", "inertia = [0.001, 0.001, 0.003]"),
      "spacecraft.inertia: principal moments"),
     (("fsw_rate_hz = 2", "fsw_rate_hz = 3"),
-     "time.fsw_rate: its period 0.333333 s must be a whole multiple of environment_step"),
+     "time.fsw_rate: its period 0.333333 s must be a whole multiple of dynamics_step"),
+    (("dynamics_step_s = 0.1", "dynamics_step_s = 0.1\nenvironment_step_s = 0.25"),
+     "time.environment_step: its period 0.25 s must be a whole multiple of dynamics_step"),
+    (("fsw_rate_hz = 2", "fsw_rate_hz = 2\nlog_rate_hz = 3"),
+     "time.log_rate: its period 0.333333 s must be a whole multiple of the flight-software period"),
     (('type = "none"', 'type = "magic"'), "flight_software.type: unknown flight software 'magic'"),
     (('atmosphere = "exponential"', 'atmosphere = "jacchia"'), "environment.atmosphere: expected one of"),
     (("[attitude]", "[attitude]\nquaternion = [1, 1, 0, 0]"),
@@ -138,6 +142,14 @@ def test_harris_priester_flux_outside_its_tables(tmp_path):
     text = MINIMAL.replace('atmosphere = "exponential"', 'atmosphere = "harris-priester"\nf107a = 300')
     with pytest.raises(ScenarioError, match=r"environment\.f107a: .*65-275 sfu, got 300.0 \(in .*foo.toml\)"):
         Scenario.from_toml(write(tmp_path, text))
+
+
+def test_programmatic_scenario_checks_its_steps():
+    """Scenario.replace re-checks the nesting of the time steps (ValueError naming the step)."""
+    s = Scenario.default()
+    with pytest.raises(ValueError, match="environment_step: its period 0.15 s"):
+        s.replace(env_step=0.15)
+    assert s.replace(env_step=2.0, fsw_period=0.5, log_period=0.5).env_every == 20
 
 
 def test_bad_toml_and_missing_file(tmp_path):

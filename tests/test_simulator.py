@@ -183,8 +183,26 @@ def test_sun_sensors_see_albedo_of_the_exact_attitude():
 
 
 def test_inconsistent_time_steps_rejected():
-    with pytest.raises(ValueError, match="fsw_period / env_step"):
-        run(short(5.0, env_step=0.3), progress=False)
+    with pytest.raises(ValueError, match="environment_step: its period 0.15 s"):
+        short(5.0, env_step=0.15)
+
+
+def test_environment_step_longer_than_the_flight_software_period():
+    """An environment evaluated every 1 s or 2 s under 0.5 s flight software (chunks ending
+    between two exact samples) flies like the exact environment at every 0.1 s step, all
+    four disturbances on, 1300 s of tumbling at ~2 deg/s: body rate within 1e-7 rad/s and
+    attitude within 1e-5 rad at 2 s (measured 3.2e-8 rad/s, 2.1e-6 rad; 9e-9 rad/s, 5e-7 rad
+    at 1 s), the error growing as the step squared (linear interpolation of the field and
+    the density, tests/test_sample.py)."""
+    s = short(1300.0, fsw_period=0.5, log_period=0.5, omega0=np.radians([2.0, -1.0, 0.5]))
+    fine = run(s.replace(env_step=0.1), progress=False, flight_software=Recorder())
+    err = {}
+    for step in (1.0, 2.0):
+        coarse = run(s.replace(env_step=step), progress=False, flight_software=Recorder())
+        dq = np.minimum(np.abs(np.sum(coarse.q * fine.q, axis=1)), 1.0)
+        err[step] = (np.abs(coarse.omega - fine.omega).max(), (2 * np.arccos(dq)).max())
+    assert err[2.0][0] < 1e-7 and err[2.0][1] < 1e-5
+    assert 2.5 < err[2.0][0] / err[1.0][0] < 6.0
 
 
 def test_disturbed_motion_matches_rollout_with_each_substep_environment():
