@@ -248,3 +248,17 @@ def test_albedo_source_sets_are_the_nearest_in_time():
     np.testing.assert_array_equal(ch.albedo_t, [3.0, 7.0, 14.0, 21.0, 28.0])
     nearest = np.abs(t_fsw[:, None] - ch.albedo_t[None, :]).argmin(axis=1)
     np.testing.assert_array_equal(ch.albedo_k, nearest)
+
+
+def test_albedo_step_error_on_the_sun_sensors():
+    """The default 10 s albedo step against 1 s over 30 min of tumbling (day and night): the
+    coarse-sun-sensor outputs differ by < 0.01 of full Sun at most and < 1e-3 RMS (measured
+    0.004 and 5e-4; the sensor noise is larger), and 30 s is worse than 10 s."""
+    s = Scenario.default().replace(duration=1800.0)
+    ref = run(s.replace(albedo_step=1.0), progress=False, flight_software=Recorder())
+    diff = {}
+    for step in (10.0, 30.0):
+        res = run(s.replace(albedo_step=step), progress=False, flight_software=Recorder())
+        diff[step] = np.abs(res.sun_sensors - ref.sun_sensors)
+    assert diff[10.0].max() < 0.01 and np.sqrt(np.mean(diff[10.0] ** 2)) < 1e-3
+    assert np.sqrt(np.mean(diff[30.0] ** 2)) > np.sqrt(np.mean(diff[10.0] ** 2))
