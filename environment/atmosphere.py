@@ -51,7 +51,7 @@ from environment.constants import EARTH_ROTATION_RATE
 from environment.ephemeris import sun_position
 from environment.frames import gcrf_to_geodetic, gcrf_to_itrf
 
-__all__ = ["Exponential", "HarrisPriester", "NRLMSIS", "relative_velocity"]
+__all__ = ["Exponential", "HarrisPriester", "NRLMSIS", "MODELS", "model", "relative_velocity"]
 
 _KM = 1.0e3
 
@@ -496,3 +496,36 @@ def relative_velocity(r_gcrf, v_gcrf, jd_utc=None) -> np.ndarray:
     else:
         axis = gcrf_to_itrf(jd_utc)[..., 2, :]
     return v - np.cross(EARTH_ROTATION_RATE * axis, r)
+
+
+MODELS = ("exponential", "harris-priester", "nrlmsis")
+"""Names accepted by :func:`model`."""
+
+
+@functools.lru_cache(maxsize=8)
+def model(name: str, f107: float = 150.0, f107a: float = 150.0, ap: float = 4.0):
+    """The density model called ``name`` (one of :data:`MODELS`) for a solar activity.
+
+    Parameters
+    ----------
+    name : {"exponential", "harris-priester", "nrlmsis"}
+    f107, f107a : float
+        Daily F10.7 of the previous day and its 81-day mean, sfu. Harris–Priester uses the
+        mean alone (its GTDS tables are indexed by it; 65–275 sfu), NRLMSIS both; the
+        exponential model neither.
+    ap : float
+        Daily Ap index (NRLMSIS).
+
+    Notes
+    -----
+    Harris–Priester is built from the GTDS tables at every flux level, 150 sfu included, so
+    that density varies continuously with it (Montenbruck & Gill's table is
+    ``HarrisPriester()``). Models are cached by their arguments.
+    """
+    if name == "exponential":
+        return Exponential()
+    if name == "harris-priester":
+        return HarrisPriester(f107=f107a)
+    if name == "nrlmsis":
+        return NRLMSIS(f107=f107, f107a=f107a, ap=ap)
+    raise ValueError(f"atmosphere model {name!r}: expected one of {MODELS}")

@@ -185,19 +185,6 @@ def _igrf(degree: int):
     return IGRF(degree)
 
 
-@functools.lru_cache(maxsize=8)
-def _atmosphere(name: str, f107: float, f107a: float, ap: float):
-    from environment import atmosphere as atm
-
-    if name == "exponential":
-        return atm.Exponential()
-    if name == "harris-priester":
-        # The GTDS tables (indexed by the mean flux) at every level, 150 sfu included, so
-        # that density varies continuously with it (Montenbruck & Gill's is HarrisPriester()).
-        return atm.HarrisPriester(f107=f107a)
-    return atm.NRLMSIS(f107=f107, f107a=f107a, ap=ap)
-
-
 def environment_sample(t, r, v, epoch, config: EnvironmentConfig | None = None) -> EnvironmentSample:
     """Evaluate the environment along a trajectory, all instants at once.
 
@@ -222,6 +209,7 @@ def environment_sample(t, r, v, epoch, config: EnvironmentConfig | None = None) 
         On shape mismatch, non-finite input, or a position below the Earth's surface.
     """
     from environment import eclipse, ephemeris
+    from environment.atmosphere import model as atmosphere_model
     from environment.atmosphere import relative_velocity
 
     config = config or EnvironmentConfig()
@@ -241,7 +229,7 @@ def environment_sample(t, r, v, epoch, config: EnvironmentConfig | None = None) 
     if config.atmosphere == "none":
         rho = np.zeros(t.size)
     else:
-        rho = _atmosphere(config.atmosphere, config.f107, config.f107a, config.ap).density(r, jd)
+        rho = atmosphere_model(config.atmosphere, config.f107, config.f107a, config.ap).density(r, jd)
     return EnvironmentSample(
         t=t,
         jd_utc=jd,

@@ -209,3 +209,21 @@ def test_force_spec_refuses_what_dsst_lacks(tle_file, tmp_path, capsys):
     assert main(["propagate", "--tle", str(tle_file), "--propagator", "dsst", "--forces", "gravity=8x8",
                  "--out", str(tmp_path / "x.csv")]) == 2
     assert "DSST takes zonal terms" in capsys.readouterr().err
+
+
+def test_drag_solar_activity_options(tle_file, tmp_path, capsys):
+    """``--f107a`` sets the drag atmosphere's mean solar flux: with Harris-Priester (GTDS
+    tables) the day-end position moves away from the 75 sfu one as the flux grows (drag
+    varies with it; measured 150 sfu: 0.52 km, 250 sfu: 2.7 km); a flux outside the tables is
+    refused by name."""
+    end = {}
+    for flux in ("75", "150", "250"):
+        out = tmp_path / f"hp{flux}.csv"
+        assert main(["propagate", "--tle", str(tle_file), "--propagator", "dsst", "--span", "1d",
+                     "--step", "1d", "--forces", "zonal=2,drag", "--f107a", flux, "--out", str(out)]) == 0
+        end[flux] = _read_csv(out)[2][-1, 1:4]
+    moved = {f: np.linalg.norm(end[f] - end["75"]) for f in ("150", "250")}
+    assert moved["250"] > 2.0 * moved["150"] > 0.0
+    assert main(["propagate", "--tle", str(tle_file), "--propagator", "dsst", "--forces", "zonal=2,drag",
+                 "--f107a", "300", "--out", str(tmp_path / "x.csv")]) == 2
+    assert "f107=300" in capsys.readouterr().err

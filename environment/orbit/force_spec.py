@@ -16,9 +16,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from environment.atmosphere import MODELS
+
 __all__ = ["ForceSpec", "parse_force_spec"]
 
-_ATMOSPHERES = ("exponential", "harris-priester", "nrlmsis")
 
 
 @dataclass(frozen=True)
@@ -32,14 +33,15 @@ class ForceSpec:
     srp: bool = False
     third_bodies: tuple = field(default_factory=tuple)
 
-    def _atmosphere(self):
+    def _atmosphere(self, solar: dict):
         from environment import atmosphere
 
-        return {"exponential": atmosphere.Exponential, "harris-priester": atmosphere.HarrisPriester,
-                "nrlmsis": atmosphere.NRLMSIS}[self.drag]()
+        return atmosphere.model(self.drag, **solar)
 
-    def cowell_forces(self, cd: float, area_to_mass: float, cr: float) -> list:
-        """The :mod:`environment.orbit.forces` models for :class:`CowellPropagator`."""
+    def cowell_forces(self, cd: float, area_to_mass: float, cr: float, **solar) -> list:
+        """The :mod:`environment.orbit.forces` models for :class:`CowellPropagator`;
+        ``solar``: ``f107``, ``f107a``, ``ap`` of the drag's atmosphere
+        (:func:`environment.atmosphere.model`)."""
         from environment.gravity import GravityField, PointMass, ZonalGravity
         from environment.orbit import forces
 
@@ -51,14 +53,15 @@ class ForceSpec:
             field_ = GravityField("GGM03S", self.degree, self.order)
         out = [forces.Gravity(field_)]
         if self.drag:
-            out.append(forces.Drag(self._atmosphere(), cd=cd, area_to_mass=area_to_mass))
+            out.append(forces.Drag(self._atmosphere(solar), cd=cd, area_to_mass=area_to_mass))
         if self.srp:
             out.append(forces.SolarRadiationPressure(cr=cr, area_to_mass=area_to_mass))
         out += [forces.ThirdBody(body) for body in self.third_bodies]
         return out
 
-    def dsst_options(self, cd: float, area_to_mass: float) -> dict:
-        """Keyword arguments of :class:`DSSTPropagator` (zonal degree, drag, third bodies).
+    def dsst_options(self, cd: float, area_to_mass: float, **solar) -> dict:
+        """Keyword arguments of :class:`DSSTPropagator` (zonal degree, drag, third bodies);
+        ``solar`` as in :meth:`cowell_forces`.
 
         Raises
         ------
@@ -72,7 +75,7 @@ class ForceSpec:
                              f"(got degree {self.degree}, order {self.order}, srp={self.srp})")
         opts: dict = {"zonal_degree": self.degree, "third_bodies": self.third_bodies}
         if self.drag:
-            opts["drag"] = forces.Drag(self._atmosphere(), cd=cd, area_to_mass=area_to_mass)
+            opts["drag"] = forces.Drag(self._atmosphere(solar), cd=cd, area_to_mass=area_to_mass)
         return opts
 
 
@@ -112,8 +115,8 @@ def parse_force_spec(spec: str) -> ForceSpec:
                 raise ValueError(f"--forces term {term!r}: need 0 <= order <= degree <= 70 (GGM03S)")
         elif key == "drag":
             drag = value or "harris-priester"
-            if drag not in _ATMOSPHERES:
-                raise ValueError(f"--forces term {term!r}: atmosphere must be one of {_ATMOSPHERES}")
+            if drag not in MODELS:
+                raise ValueError(f"--forces term {term!r}: atmosphere must be one of {MODELS}")
         elif key == "srp" and not value:
             srp = True
         elif key in ("sun", "moon") and not value:

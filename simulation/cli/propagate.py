@@ -76,6 +76,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--area-to-mass", type=float, default=0.01, help="A/m for drag and SRP, m^2/kg")
     parser.add_argument("--cd", type=float, default=2.2, help="drag coefficient (default 2.2)")
     parser.add_argument("--cr", type=float, default=1.5, help="radiation-pressure coefficient (default 1.5)")
+    parser.add_argument("--f107", type=float, default=150.0,
+                        help="daily F10.7 of the previous day for drag=nrlmsis, sfu (default 150)")
+    parser.add_argument("--f107a", type=float, default=150.0,
+                        help="81-day mean F10.7 for drag (harris-priester: 65-275), sfu (default 150)")
+    parser.add_argument("--ap", type=float, default=4.0, help="daily Ap for drag=nrlmsis (default 4)")
 
 
 def select_tle(sets: list[TLE], sat: str | None) -> TLE:
@@ -170,10 +175,11 @@ def run(args: argparse.Namespace) -> int:
     options = {}
     if args.propagator in ("cowell", "dsst"):
         spec = parse_force_spec(args.forces)
+        solar = {"f107": args.f107, "f107a": args.f107a, "ap": args.ap}
         if args.propagator == "cowell":
-            options = {"forces": spec.cowell_forces(args.cd, args.area_to_mass, args.cr)}
+            options = {"forces": spec.cowell_forces(args.cd, args.area_to_mass, args.cr, **solar)}
         else:
-            options = spec.dsst_options(args.cd, args.area_to_mass)
+            options = spec.dsst_options(args.cd, args.area_to_mass, **solar)
     prop = propagator_from_tle(args.propagator, tle, **options)
     start = Epoch(args.start) if args.start else tle.epoch
     t0 = tle.epoch.seconds_until(start)
