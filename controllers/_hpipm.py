@@ -78,7 +78,7 @@ static int *copy_int(const int *a, int n) {
 /* Create: dimensions per stage (N+1 entries), hpipm mode and exit conditions. */
 void *leosim_ocp_create(int N, const int *nx, const int *nu, const int *ng, int mode,
                         int iter_max, double tol_stat, double tol_eq, double tol_ineq,
-                        double tol_comp) {
+                        double tol_comp, double mu0, int ric_alg) {
     int k, i, total;
     size_t s_dim, s_qp, s_sol, s_arg, s_ws, off;
     leosim_ocp *o = (leosim_ocp *) calloc(1, sizeof(leosim_ocp));
@@ -133,6 +133,8 @@ void *leosim_ocp_create(int N, const int *nx, const int *nu, const int *ng, int 
     d_ocp_qp_ipm_arg_set_tol_eq(&tol_eq, &o->arg);
     d_ocp_qp_ipm_arg_set_tol_ineq(&tol_ineq, &o->arg);
     d_ocp_qp_ipm_arg_set_tol_comp(&tol_comp, &o->arg);
+    if (mu0 > 0) d_ocp_qp_ipm_arg_set_mu0(&mu0, &o->arg);
+    if (ric_alg >= 0) d_ocp_qp_ipm_arg_set_ric_alg(&ric_alg, &o->arg);
     s_ws = d_ocp_qp_ipm_ws_memsize(&o->dim, &o->arg);
     o->ws_mem = malloc(s_ws);
     d_ocp_qp_ipm_ws_create(&o->dim, &o->arg, &o->ws, o->ws_mem);
@@ -230,7 +232,7 @@ def _library():
         return None
     so.leosim_ocp_create.restype = ctypes.c_void_p
     so.leosim_ocp_create.argtypes = [ctypes.c_int, *[ctypes.c_void_p] * 3, ctypes.c_int, ctypes.c_int,
-                                     *[ctypes.c_double] * 4]
+                                     *[ctypes.c_double] * 5, ctypes.c_int]
     so.leosim_ocp_solve.restype = ctypes.c_int
     so.leosim_ocp_solve.argtypes = [ctypes.c_void_p] * 5
     so.leosim_ocp_free.restype = None
@@ -272,9 +274,13 @@ class HpipmOCP:
         hpipm's preset of the interior point method.
     iter_max : int
         Interior point iteration limit.
+    tol_stat : float
+        Exit tolerance on the stationarity residual (infinity norm; it scales with the
+        cost's gradient, so it has a floating-point floor well above machine precision).
     tol : float
-        Exit tolerance on the stationarity, equality, inequality and complementarity
-        residuals (infinity norms).
+        Exit tolerance on the equality, inequality and complementarity residuals.
+    mu0 : float or None
+        Initial barrier parameter (None: the mode's default).
 
     Raises
     ------
@@ -282,7 +288,8 @@ class HpipmOCP:
         If the shim is not available (see :func:`available`).
     """
 
-    def __init__(self, nx, nu, ng, mode: str = "speed", iter_max: int = 50, tol: float = 1e-8):
+    def __init__(self, nx, nu, ng, mode: str = "speed", iter_max: int = 50, tol_stat: float = 1e-8,
+                 tol: float = 1e-10, mu0: float | None = None, ric_alg: int | None = None):
         if mode not in MODES:
             raise ValueError(f"HpipmOCP: mode={mode!r}; choose from {tuple(MODES)}")
         lens = {len(nx), len(nu), len(ng)}
@@ -296,8 +303,9 @@ class HpipmOCP:
         self.n_data = sum(r * c for _, _, (r, c) in stage_layout(nx, nu, ng))
         self.n_var = int(self.nx.sum() + self.nu.sum())
         self._so = so
-        self._h = so.leosim_ocp_create(self.N, self.nx.ctypes.data, self.nu.ctypes.data,
-                                       self.ng.ctypes.data, MODES[mode], int(iter_max), tol, tol, tol, tol)
+        self._h = so.leosim_ocp_create(self.N, self.nx.ctypes.data, self.nu.ctypes.data, self.ng.ctypes.data,
+                                       MODES[mode], int(iter_max), tol_stat, tol, tol, tol, float(mu0 or 0.0),
+                                       -1 if ric_alg is None else int(ric_alg))
         if not self._h:
             raise MemoryError("HpipmOCP: allocation failed")
         self.step = np.zeros(self.n_var)

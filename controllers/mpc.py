@@ -74,30 +74,6 @@ SOLVERS = ("ipopt", "sqp", "rti", "rti-qp")
 QP_SOLVERS = ("hpipm", "osqp", "qrqp")
 
 
-class _Buffers:
-    """Preallocated input/output buffers of a ``casadi.Function`` (its ``buffer()`` path):
-    calls pass and return the *non-zeros* of sparse arguments, with no DM conversion."""
-
-    def __init__(self, fn: ca.Function):
-        self._buf, self._trigger = fn.buffer()
-        self.inp = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
-        self.out = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
-        for i, a in enumerate(self.inp):
-            self._buf.set_arg(i, memoryview(a))
-        for i, a in enumerate(self.out):
-            self._buf.set_res(i, memoryview(a))
-
-    def __call__(self, *args):
-        for buf, a in zip(self.inp, args):  # noqa: B905 (trailing inputs keep their zeros)
-            buf[:] = a
-        self._trigger()
-        return self.out
-
-    def stats(self) -> dict:
-        """Statistics of the last buffered call (solver status for a QP solver)."""
-        return self._buf.stats()
-
-
 @dataclass(frozen=True)
 class MPCWeights:
     """Cost scales. ``sigma_angle`` (rad) and ``sigma_rate`` (rad/s) are the attitude and
@@ -262,6 +238,8 @@ class PointingMPC:
 
         F = m.discrete(self.dt, "rk4", self.substeps)
         sx, su = ca.DM(self._sx), ca.DM(self._su)
+        self._stage = self._stage_functions(F, sx, su, h_max)
+        step, res_x, res_u, speed = (self._stage[k] for k in ("step", "res_x", "res_u", "speed"))
         X = [ca.SX.sym(f"x{k}", nx) for k in range(N + 1)]
         U = [ca.SX.sym(f"u{k}", nu) for k in range(N)]
         P_x0 = ca.SX.sym("x_init", nx)
@@ -269,35 +247,20 @@ class PointingMPC:
         P_q = ca.SX.sym("q_ref", 4, N + 1)
         P_w = ca.SX.sym("w_ref", 3, N + 1)
         P_h = ca.SX.sym("h_nom", nw)
-        sig_q = math.sin(w.sigma_angle / 2.0)
-        iw = ca.DM(sc.wheel_inertias) if nw else None
-        axes = ca.DM(sc.wheel_axes) if nw else None
-
-        def state_residual(xs, k, scale):
-            x = xs * sx
-            q, om = x[0:4], x[4:7]
-            dq = qmul(qconj(P_q[:, k]), q)
-            wr = rotate_inv(dq, P_w[:, k])
-            res = [dq[1:4] / sig_q, (om - wr) / w.sigma_rate]
-            if nw:
-                res.append(math.sqrt(w.rho_momentum) * (xs[7:] - P_h / ca.DM(h_max)))
-            return math.sqrt(scale) * ca.vertcat(*res)
-
         res, gaps = [], []
         for k in range(N):
             if k > 0:
-                res.append(state_residual(X[k], k, 1.0))
-            rho_u = np.concatenate([np.full(3, w.rho_dipole), np.full(nw, w.rho_torque)])
-            res.append(ca.DM(np.sqrt(rho_u)) * U[k])
-            gaps.append(F(X[k] * sx, U[k] * su, P_env[:, k]) / sx - X[k + 1])
-        res.append(state_residual(X[N], N, w.terminal))
+                res.append(res_x(X[k], P_q[:, k], P_w[:, k], P_h))
+            res.append(res_u(U[k]))
+            gaps.append(step(X[k], U[k], P_env[:, k]) - X[k + 1])
+        res.append(math.sqrt(w.terminal) * res_x(X[N], P_q[:, N], P_w[:, N], P_h))
         g_parts = []
         for k in range(N):
             g_parts.append(gaps[k])
             if k > 0 and nw:
-                g_parts.append(self._speed_expr(X[k], sx, iw, axes))
+                g_parts.append(speed(X[k]))
         if nw:
-            g_parts.append(self._speed_expr(X[N], sx, iw, axes))
+            g_parts.append(speed(X[N]))
         r = ca.vertcat(*res)
         wvars = []
         for k in range(N):
@@ -315,7 +278,7 @@ class PointingMPC:
         self._cost = ca.Function("cost", [wv, p], [f])
         if self.solver == "rti-qp":
             self._nlp_solver = None
-            self._make_direct_rti(r, g, wv, p)
+            self._make_direct_rti()
         else:
             self._nlp_solver = self._make_solver(nlp, r, wv, p)
         # g = [gap_0, gap_1, Ω_1, …, gap_{N-1}, Ω_{N-1}, Ω_N] (stage order, as hpipm wants)
@@ -332,38 +295,120 @@ class PointingMPC:
         self._guess = None
         self._built = True
 
-    def _speed_expr(self, xs, sx, iw, axes):
+    def _stage_functions(self, F, sx, su, h_max) -> dict:
+        """The OCP's per-stage pieces on scaled variables (``x = xs·s_x``, ``u = us·s_u``):
+        ``step(xs, us, env)`` the RK4 step, ``res_x(xs, q_ref, ω_ref, h_nom)`` the state
+        residual, ``res_u(us)`` the input residual, ``speed(xs)`` the wheel speeds over their
+        limits. The NLP and the hand-built QP of ``"rti-qp"`` are both assembled from them."""
+        m, w = self.model, self.weights
+        sc = m.spacecraft
+        nx, nu, nw = m.nx, m.nu, m.n_wheels
+        xs, us = ca.SX.sym("xs", nx), ca.SX.sym("us", nu)
+        env = ca.SX.sym("env", N_ENV)
+        q_ref, w_ref, h_nom = ca.SX.sym("q_ref", 4), ca.SX.sym("w_ref", 3), ca.SX.sym("h_nom", nw)
         x = xs * sx
-        return (x[7:] / iw - ca.mtimes(axes.T, x[4:7])) / ca.DM(self._speed_max)
+        q, om = x[0:4], x[4:7]
+        dq = qmul(qconj(q_ref), q)
+        res = [dq[1:4] / math.sin(w.sigma_angle / 2.0), (om - rotate_inv(dq, w_ref)) / w.sigma_rate]
+        rho_u = np.concatenate([np.full(3, w.rho_dipole), np.full(nw, w.rho_torque)])
+        if nw:
+            res.append(math.sqrt(w.rho_momentum) * (xs[7:] - h_nom / ca.DM(h_max)))
+            speed = (x[7:] / ca.DM(sc.wheel_inertias) - ca.mtimes(ca.DM(sc.wheel_axes).T, om)) \
+                / ca.DM(self._speed_max)
+        else:
+            speed = ca.SX(0, 1)
+        return {"step": ca.Function("step_scaled", [xs, us, env], [F(xs * sx, us * su, env) / sx]),
+                "res_x": ca.Function("res_x", [xs, q_ref, w_ref, h_nom], [ca.vertcat(*res)]),
+                "res_u": ca.Function("res_u", [us], [ca.DM(np.sqrt(rho_u)) * us]),
+                "speed": ca.Function("speed", [xs], [speed])}
 
     def _hpipm_options(self) -> dict:
         N, nx, nu, nw = self.N, self.model.nx, self.model.nu, self.model.n_wheels
         return {"N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0], "ng": [0] + [nw] * N,
                 "hpipm": {"mode": "speed", "iter_max": 50}}
 
-    def _make_direct_rti(self, r, g, wv, p) -> None:
-        """One Gauss-Newton QP per step without ``sqpmethod``: a single function returns the
-        QP data at the (shifted) guess ``w̄`` — ``H = 2 JᵣᵀJᵣ``, ``∇ = 2 Jᵣᵀ r``, ``A = ∂g/∂w``
-        and ``g(w̄)`` — and hpipm solves for the step ``Δw`` with
-        ``lbg − g ≤ A Δw ≤ ubg − g``, ``lbx − w̄ ≤ Δw ≤ ubx − w̄``; ``w = w̄ + Δw``. This is
-        exactly the first iteration of the ``"rti"`` setting (full step, same Hessian),
-        without its second derivative evaluation and its bookkeeping."""
-        from controllers._compile import compiled_function
+    def _stage_qp(self, kind: str) -> ca.Function:
+        """Gauss-Newton QP data of one stage at the guess, in hpipm's layout
+        (:func:`controllers._hpipm.stage_layout`): ``kind`` "first" (``x_0`` fixed, so no
+        state variables: inputs ``x_0, u_0, x_1, env_0``), "mid" (``x_k, u_k, x_{k+1}, env_k,
+        q_ref,k, ω_ref,k, h_nom``) or "last" (``x_N, q_ref,N, ω_ref,N, h_nom``).
 
-        Jr = ca.jacobian(r, wv)
-        H = 2.0 * ca.mtimes(Jr.T, Jr)
-        grad = 2.0 * ca.mtimes(Jr.T, r)
-        A = ca.jacobian(g, wv)
-        fn = ca.Function("leosim_mpc_qp_data", [wv, p], [H, ca.densify(grad), A, ca.densify(g)],
-                         ["w", "p"], ["H", "grad", "A", "g"])
+        With the stage residual ``r(x̄, ū)`` and its Jacobians ``J_x, J_u`` the QP has
+        ``Q = 2 J_xᵀJ_x``, ``S = 2 J_uᵀJ_x``, ``R = 2 J_uᵀJ_u``, ``q = 2 J_xᵀr``,
+        ``r = 2 J_uᵀr`` (the Gauss-Newton model of ``|r|²``), the linearised step
+        ``A = ∂F/∂x``, ``B = ∂F/∂u``, ``b = F(x̄, ū) − x̄_{k+1}``, input boxes shifted by ``ū``
+        and the (linear) wheel-speed rows ``C = ∂Ω/∂x`` with bounds ``±1 − Ω(x̄)``."""
+        m, st = self.model, self._stage
+        nx, nu, nw = m.nx, m.nu, m.n_wheels
+        xs, us, xn = ca.SX.sym("xs", nx), ca.SX.sym("us", nu), ca.SX.sym("xs_next", nx)
+        env = ca.SX.sym("env", N_ENV)
+        q_ref, w_ref, h_nom = ca.SX.sym("q_ref", 4), ca.SX.sym("w_ref", 3), ca.SX.sym("h_nom", nw)
+        has_x, has_u = kind != "first", kind != "last"
+        xv = xs if has_x else ca.SX(0, 1)
+        uv = us if has_u else ca.SX(0, 1)
+        r = []
+        if has_x:
+            scale = math.sqrt(self.weights.terminal) if kind == "last" else 1.0
+            r.append(scale * st["res_x"](xs, q_ref, w_ref, h_nom))
+        if has_u:
+            r.append(st["res_u"](us))
+        r = ca.vertcat(*r)
+        Jx, Ju = ca.jacobian(r, xv), ca.jacobian(r, uv)
+        blk = {"Q": 2.0 * ca.mtimes(Jx.T, Jx), "S": 2.0 * ca.mtimes(Ju.T, Jx), "R": 2.0 * ca.mtimes(Ju.T, Ju),
+               "q": 2.0 * ca.mtimes(Jx.T, r), "r": 2.0 * ca.mtimes(Ju.T, r)}
+        if has_u:
+            Fk = st["step"](xs, us, env)
+            ub = ca.DM(self._u_bound)
+            blk.update(A=ca.jacobian(Fk, xv), B=ca.jacobian(Fk, us), b=Fk - xn, lbu=-ub - us, ubu=ub - us)
+        ng = nw if has_x else 0
+        sp = st["speed"](xs) if ng else ca.SX(0, 1)
+        blk.update(C=ca.jacobian(sp, xv), D=ca.SX(ng, nu if has_u else 0), lg=-1.0 - sp, ug=1.0 - sp)
+        order = ("A", "B", "b", "Q", "S", "R", "q", "r", "lbu", "ubu", "C", "D", "lg", "ug")
+        out = ca.vertcat(*[ca.vec(ca.densify(blk[k])) for k in order if k in blk])
+        ins = {"first": [xs, us, xn, env], "mid": [xs, us, xn, env, q_ref, w_ref, h_nom],
+               "last": [xs, q_ref, w_ref, h_nom]}[kind]
+        return ca.Function(f"qp_{kind}", ins, [out])
+
+    def _make_direct_rti(self) -> None:
+        """One Gauss-Newton QP per step without ``sqpmethod``: one function (stage functions
+        mapped over the horizon, compiled when ``jit``) returns the stage-wise QP data at the
+        (shifted) guess ``w̄`` and hpipm's OCP solver (:class:`controllers._hpipm.HpipmOCP`,
+        ``x_0`` eliminated) solves it for the step; ``w = w̄ + Δw``. This is the first
+        iteration of the ``"rti"`` setting (full step, same Hessian) without its second
+        derivative evaluation, its bookkeeping and CasADi's sparse-to-stage conversions."""
+        from controllers._compile import compiled_function
+        from controllers._hpipm import HpipmOCP, available, stage_layout
+        from symbolic.fast import FastFunction
+
+        ok, why = available()
+        if not ok:
+            raise RuntimeError(f"PointingMPC: solver='rti-qp' needs the hpipm shim ({why}); use 'rti'")
+        m, N = self.model, self.N
+        nx, nu, nw = m.nx, m.nu, m.n_wheels
+        W, P = ca.MX.sym("w", self._nv), ca.MX.sym("p", self._np)
+        XU = ca.reshape(W[:N * (nx + nu)], nx + nu, N)
+        X = ca.horzcat(XU[:nx, :], W[N * (nx + nu):])
+        U = XU[nx:, :]
+        o = nx
+        env = ca.reshape(P[o:o + N_ENV * N], N_ENV, N)
+        o += N_ENV * N
+        q_ref = ca.reshape(P[o:o + 4 * (N + 1)], 4, N + 1)
+        o += 4 * (N + 1)
+        w_ref = ca.reshape(P[o:o + 3 * (N + 1)], 3, N + 1)
+        h_nom = P[o + 3 * (N + 1):]
+        first = self._stage_qp("first")(X[:, 0], U[:, 0], X[:, 1], env[:, 0])
+        mid = self._stage_qp("mid").map(N - 1)(X[:, 1:N], U[:, 1:N], X[:, 2:], env[:, 1:],
+                                                q_ref[:, 1:N], w_ref[:, 1:N], ca.repmat(h_nom, 1, N - 1))
+        last = self._stage_qp("last")(X[:, N], q_ref[:, N], w_ref[:, N], h_nom)
+        fn = ca.Function("leosim_mpc_stage_qp", [W, P], [ca.vertcat(first, ca.vec(mid), last)],
+                         ["w", "p"], ["qp"])
         self.compiled = False
         if self.jit:
             fn, self.compiled = compiled_function(fn)
-        self._qp_data = fn
-        self._qp = ca.conic("mpc_qp", "hpipm", {"h": H.sparsity(), "a": A.sparsity()},
-                            {**self._hpipm_options(), "error_on_fail": False})
-        self._qp_data_buf = _Buffers(fn)
-        self._zero_x, self._zero_g = np.zeros(wv.numel()), np.zeros(g.numel())
+        dims = ([0] + [nx] * N, [nu] * N + [0], [0] + [nw] * N)
+        self._qp_data = FastFunction(fn, copy=False)
+        self._qp = HpipmOCP(*dims, mode="speed", iter_max=50, tol_stat=1e-8, tol=1e-10, ric_alg=0)
+        assert self._qp.n_data == fn.nnz_out(0) == sum(r * c for _, _, (r, c) in stage_layout(*dims))
 
     def _make_solver(self, nlp, r, wv, p):
         jit = ({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
@@ -436,15 +481,15 @@ class PointingMPC:
         # keep the reference on the hemisphere of the state (cost is sign-invariant anyway)
         p = np.concatenate([x0, env.ravel(), q_ref.ravel(), omega_ref.ravel(), h_nom])
         xs0 = x0 / self._sx
-        lbx, ubx = self._lbx.copy(), self._ubx.copy()
-        lbx[self._idx_x[0]] = xs0
-        ubx[self._idx_x[0]] = xs0
         guess = self._initial_guess(xs0, shift)
         t0 = time.perf_counter()
         try:
             if self._nlp_solver is None:
-                wsol, st = self._direct_step(guess, p, lbx, ubx)
+                wsol, st = self._direct_step(guess, p)
             else:
+                lbx, ubx = self._lbx.copy(), self._ubx.copy()
+                lbx[self._idx_x[0]] = xs0
+                ubx[self._idx_x[0]] = xs0
                 sol = self._nlp_solver(x0=guess, p=p, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg)
                 st = self._nlp_solver.stats()
                 wsol = np.asarray(sol["x"], float).reshape(-1)
@@ -464,21 +509,16 @@ class PointingMPC:
         self.plan_x, self.plan_u = X, U
         return U
 
-    def _direct_step(self, guess, p, lbx, ubx):
-        H, grad, A, g = self._qp_data_buf(guess, p)
-        if not (np.all(np.isfinite(H)) and np.all(np.isfinite(grad)) and np.all(np.isfinite(A))
-                and np.all(np.isfinite(g))):
+    def _direct_step(self, guess, p):
+        data = self._qp_data(guess, p)
+        if not np.all(np.isfinite(data)):
             return guess, {"success": False, "return_status": "non-finite QP data", "iter_count": 0}
-        # hpipm through a *fresh* buffer each call (no DM conversions): a buffer re-used
-        # across calls keeps hpipm state and gives wrong steps from the second call on
-        qb = _Buffers(self._qp)
-        qb(H, grad, A, self._lbg - g, self._ubg - g, lbx - guess, ubx - guess,
-           self._zero_x, self._zero_x, self._zero_g)
-        step = qb.out[0].copy()
-        st = qb.stats()
-        status = str(st.get("return_status", ""))
-        return guess + step, {"success": bool(st.get("success", False)), "return_status": status,
-                              "iter_count": 1}
+        step = self._qp.solve(data)
+        w = guess.copy()
+        w[self.model.nx:] += step  # x_0 is fixed: the QP's variables are u_0, x_1, …, x_N
+        status = self._qp.status
+        return w, {"success": status == "SUCCESS", "return_status": status, "iter_count": 1,
+                   "qp_iterations": self._qp.iterations}
 
     def _initial_guess(self, xs0, shift=True):
         if self._guess is not None and not shift:
