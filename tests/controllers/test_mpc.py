@@ -2,10 +2,11 @@
 
 All on the 3-wheel variant of the default scenario (nadir pointing).
 
-- the SQP and repeated real-time iterations (Gauss-Newton, hpipm) reach IPOPT's optimum
-  (the KKT point does not depend on the Hessian approximation): cost to 1e-6, first wheel
-  torques to 1e-3 of their bound, first dipole to 1e-2 of its bound (measured 6e-3: the
-  cost is nearly flat in the dipole);
+- the SQP and repeated real-time iterations (Gauss-Newton, hpipm; both RTI forms) reach
+  IPOPT's optimum (the KKT point does not depend on the Hessian approximation): cost to
+  1e-6, first wheel torques to 1e-3 of their bound, first dipole to 1e-2 of its bound
+  (measured 6e-3 against IPOPT at its default tolerance 1e-8: the cost is nearly flat in
+  the dipole; "rti-qp" iterated is within 3e-8 of IPOPT solved to 1e-13);
 - sqpmethod with hpipm, osqp or qrqp reaches IPOPT's optimal cost (1e-6);
 - the cost is sign-invariant: q_ref and −q_ref give the same plan (1e-8);
 - with a wheel-speed limit low enough to bind, the plan keeps every wheel within it and
@@ -13,7 +14,8 @@ All on the 3-wheel variant of the default scenario (nadir pointing).
 - a forced failure (NaN environment over 30 s, both RTI forms) never reaches the actuators:
   the shifted previous plan is used, then the PD fallback; ``fallback_count`` counts every
   such step, and the first solve after the window succeeds (cold start);
-- the hand-built QP step ("rti-qp") equals sqpmethod's RTI step (1e-9);
+- the hand-built QP step ("rti-qp": stage-wise QP data, hpipm's OCP solver called
+  directly) equals sqpmethod's RTI step (1e-9, measured 3e-10);
 - closed loop, perfect knowledge, RTI (both forms) with N = 20 at 1 s: ≤ 0.5° RMS after
   100 s (measured 0.007°), dipole, wheel torque and wheel speed limits never exceeded, no
   fallback.
@@ -63,11 +65,14 @@ def test_sqp_and_rti_reach_the_ipopt_optimum():
     cost_ref = float(ref._cost(ref._guess, p))
     sqp = PointingMPC(Nadir(), horizon=N, solver="sqp", model=model)
     u_sqp = scaled_u0(sqp, sqp.solve(x0, env, q_ref, w_ref))
-    rti = PointingMPC(Nadir(), horizon=N, solver="rti", model=model)
-    for _ in range(15):  # the same problem again: each call is one more SQP iteration
-        u_rti = scaled_u0(rti, rti.solve(x0, env, q_ref, w_ref, shift=False))
-    assert all(r.iterations == 1 for r in rti.stats)
-    for c, u in ((sqp, u_sqp), (rti, u_rti)):
+    iterated = []
+    for solver in ("rti", "rti-qp"):
+        rti = PointingMPC(Nadir(), horizon=N, solver=solver, model=model)
+        for _ in range(15):  # the same problem again: each call is one more SQP iteration
+            u_rti = scaled_u0(rti, rti.solve(x0, env, q_ref, w_ref, shift=False))
+        assert all(r.iterations == 1 and r.success for r in rti.stats)
+        iterated.append((rti, u_rti))
+    for c, u in ((sqp, u_sqp), *iterated):
         assert float(c._cost(c._guess, p)) == pytest.approx(cost_ref, rel=1e-6)
         np.testing.assert_allclose(u[3:], u_ref[3:], atol=1e-3)  # wheel torques
         # the dipole barely changes the cost (flat direction): equal to 1 % of its bound
