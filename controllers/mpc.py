@@ -25,11 +25,15 @@ Solvers (``solver=``):
   ``"osqp"``, ``"qrqp"``), warm-started from the previous solution shifted by one step.
 - ``"rti"``: the real-time iteration of Diehl et al. [2]_: the same, one SQP iteration per
   control step.
-- ``"rti-qp"``: the same iteration without ``sqpmethod``: one function (optionally compiled
-  to C and cached on disk, ``jit=True``) returns the Gauss-Newton QP at the shifted guess
-  and hpipm solves it directly. Its step equals the ``"rti"`` step to rounding
-  (tests/controllers/test_mpc.py); it saves ``sqpmethod``'s second derivative evaluation
-  and bookkeeping, which dominate the real-time budget. (``max_iter`` is 1 by design.)
+- ``"rti-qp"``: the same iteration without ``sqpmethod``: one function (one stage function
+  mapped over the horizon; compiled to C and cached on disk with ``jit=True``) returns the
+  Gauss-Newton QP at the shifted guess stage by stage, and hpipm's OCP solver, called
+  directly (:mod:`controllers._hpipm`: its workspace kept between steps, ``x_0``
+  eliminated, the classical Riccati recursion since the quaternion's norm direction leaves
+  the state Hessian singular), solves it. Its step equals the ``"rti"`` step to the QP
+  tolerance (tests/controllers/test_mpc.py); it saves ``sqpmethod``'s second derivative
+  evaluation and bookkeeping and CasADi's sparse-to-stage conversion of the QP, which
+  dominate the real-time budget. (``max_iter`` is 1 by design; ``qp_solver`` is hpipm.)
 
 Every solve appends a :class:`SolveRecord` to ``stats`` (wall time, iterations, status);
 a failed solve (solver status, non-finite or out-of-bounds result) never reaches the
@@ -144,7 +148,7 @@ class PointingMPC:
         Extra options merged into the ``casadi.nlpsol`` options.
     jit : bool
         Compile to C with the system compiler (``-O1``): for ``"rti-qp"`` the QP-data
-        function, cached on disk (:mod:`controllers._compile`; about 50 s the first time
+        function, cached on disk (:mod:`controllers._compile`; about 2 s the first time
         for N = 20, then a load); for the other settings the NLP's functions through
         CasADi's JIT (about a minute at every build, no cache). About 5× faster
         derivative evaluations; for long runs and benchmarks rather than quick tests.
@@ -174,6 +178,8 @@ class PointingMPC:
             raise ValueError(f"PointingMPC: solver={solver!r}; choose from {SOLVERS}")
         if qp_solver not in QP_SOLVERS:
             raise ValueError(f"PointingMPC: qp_solver={qp_solver!r}; choose from {QP_SOLVERS}")
+        if solver == "rti-qp" and qp_solver != "hpipm":
+            raise ValueError(f"PointingMPC: solver='rti-qp' solves its QP with hpipm, not qp_solver={qp_solver!r}")
         self.target = target
         self.N = int(horizon)
         self.dt = float(dt)
@@ -271,8 +277,9 @@ class PointingMPC:
         g = ca.vertcat(*g_parts)
         f = ca.sumsqr(r)
         self._nw_, self._nv = nw, wv.numel()
-        self._idx_x = [k * (nx + nu) + np.arange(nx) for k in range(N + 1)]
-        self._idx_u = [k * (nx + nu) + nx + np.arange(nu) for k in range(N)]
+        self._idx_x = (nx + nu) * np.arange(N + 1)[:, None] + np.arange(nx)  # (N+1, nx)
+        self._idx_u = (nx + nu) * np.arange(N)[:, None] + nx + np.arange(nu)  # (N, nu)
+        self._shift_u = self._idx_u[np.minimum(np.arange(1, N + 1), N - 1)]
         self._np = p.numel()
         nlp = {"x": wv, "p": p, "f": f, "g": g}
         self._cost = ca.Function("cost", [wv, p], [f])
@@ -481,8 +488,8 @@ class PointingMPC:
         # keep the reference on the hemisphere of the state (cost is sign-invariant anyway)
         p = np.concatenate([x0, env.ravel(), q_ref.ravel(), omega_ref.ravel(), h_nom])
         xs0 = x0 / self._sx
-        guess = self._initial_guess(xs0, shift)
         t0 = time.perf_counter()
+        guess = self._initial_guess(xs0, shift)
         try:
             if self._nlp_solver is None:
                 wsol, st = self._direct_step(guess, p)
@@ -503,9 +510,9 @@ class PointingMPC:
             self._guess = None  # the next solve starts cold instead of from a suspect iterate
             return None
         self._guess = wsol
-        X = np.stack([wsol[i] for i in self._idx_x]) * self._sx
+        X = wsol[self._idx_x] * self._sx
         # interior-point QP solvers may end a hair outside the box (accepted above up to 0.1 %)
-        U = np.clip(np.stack([wsol[i] for i in self._idx_u]), -self._u_bound, self._u_bound) * self._su
+        U = np.clip(wsol[self._idx_u], -self._u_bound, self._u_bound) * self._su
         self.plan_x, self.plan_u = X, U
         return U
 
@@ -521,30 +528,21 @@ class PointingMPC:
                    "qp_iterations": self._qp.iterations}
 
     def _initial_guess(self, xs0, shift=True):
-        if self._guess is not None and not shift:
-            g = self._guess.copy()
-            g[self._idx_x[0]] = xs0
-            return g
-        if self._guess is None:
+        if self._guess is None:  # cold: every node at the current state, no input
             g = np.zeros(self._nv)
-            for i in self._idx_x:
-                g[i] = xs0
+            g[self._idx_x] = xs0
             return g
-        g = self._guess
-        shifted = np.empty_like(g)
-        N = self.N
-        for k in range(N):
-            shifted[self._idx_x[k]] = g[self._idx_x[k + 1]]
-            shifted[self._idx_u[k]] = g[self._idx_u[min(k + 1, N - 1)]]
-        shifted[self._idx_x[N]] = g[self._idx_x[N]]
-        shifted[self._idx_x[0]] = xs0
-        return shifted
+        g = self._guess.copy()
+        if shift:  # one step on: node k takes node k+1, the last node and input repeat
+            g[self._idx_x[:-1]] = self._guess[self._idx_x[1:]]
+            g[self._idx_u] = self._guess[self._shift_u]
+        g[self._idx_x[0]] = xs0
+        return g
 
     def _accept(self, st, wsol) -> bool:
         if not np.all(np.isfinite(wsol)):
             return False
-        u = np.stack([wsol[i] for i in self._idx_u])
-        if np.any(np.abs(u) > self._u_bound * (1.0 + 1e-3) + 1e-9):
+        if np.any(np.abs(wsol[self._idx_u]) > self._u_bound * (1.0 + 1e-3) + 1e-9):
             return False
         if self.solver in ("ipopt", "rti-qp"):
             return bool(st.get("success", False))

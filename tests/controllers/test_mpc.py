@@ -187,6 +187,8 @@ def test_bad_arguments():
         PointingMPC(Nadir(), solver="magic")
     with pytest.raises(ValueError, match="horizon"):
         PointingMPC(Nadir(), horizon=1)
+    with pytest.raises(ValueError, match="osqp"):
+        PointingMPC(Nadir(), solver="rti-qp", qp_solver="osqp")
     with pytest.raises(TypeError):
         PointingMPC("nadir")
     model, x0, env, q_ref, w_ref = problem()
