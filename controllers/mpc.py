@@ -179,7 +179,7 @@ class PointingMPC:
         if qp_solver not in QP_SOLVERS:
             raise ValueError(f"PointingMPC: qp_solver={qp_solver!r}; choose from {QP_SOLVERS}")
         if solver == "rti-qp" and qp_solver != "hpipm":
-            raise ValueError(f"PointingMPC: solver='rti-qp' solves its QP with hpipm, not qp_solver={qp_solver!r}")
+            raise ValueError(f"PointingMPC: solver='rti-qp' uses hpipm, not qp_solver={qp_solver!r}")
         self.target = target
         self.N = int(horizon)
         self.dt = float(dt)
