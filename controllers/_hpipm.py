@@ -32,8 +32,10 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import os
 import pathlib
 import subprocess
+import tempfile
 
 import casadi as ca
 import numpy as np
@@ -56,10 +58,10 @@ _SOURCE = r"""
 
 /* One OCP QP of fixed dimensions: hpipm's structures, kept between solves. */
 typedef struct {
-    int N, n_var;
+    int N;
     int *nx, *nu, *nbx, *nbu, *ng, *ns;
     int **idxbu, *idxbu_mem;
-    double **p[18];            /* stage pointers: A B b Q S R q r lbu ubu C D lg ug + 4 unused */
+    double **p[15];            /* stage pointers: A B b Q S R q r lbu ubu C D lg ug, NULLs */
     int **null_i, **idxs_rev, *idxs_rev_mem;
     struct d_ocp_qp_dim dim;
     struct d_ocp_qp qp;
@@ -105,15 +107,13 @@ void *leosim_ocp_create(int N, const int *nx, const int *nu, const int *ng, int 
         for (i = 0; i < nu[k] + ng[k]; ++i) o->idxs_rev[k][i] = -1;
         total += nu[k] + ng[k];
     }
-    for (i = 0; i < 18; ++i) o->p[i] = (double **) calloc(N + 1, sizeof(double *));
+    for (i = 0; i < 15; ++i) o->p[i] = (double **) calloc(N + 1, sizeof(double *));
     total = 0;
     for (k = 0; k <= N; ++k) {
         o->idxbu[k] = o->idxbu_mem + total;
         for (i = 0; i < nu[k]; ++i) o->idxbu[k][i] = i;
         total += nu[k];
     }
-    o->n_var = 0;
-    for (k = 0; k <= N; ++k) o->n_var += nx[k] + nu[k];
 
     s_dim = d_ocp_qp_dim_memsize(N);
     o->dim_mem = malloc(s_dim);
@@ -186,7 +186,7 @@ void leosim_ocp_free(void *handle) {
     free(o->nx); free(o->nu); free(o->ng); free(o->nbu); free(o->nbx); free(o->ns);
     free(o->idxbu); free(o->idxbu_mem); free(o->null_i);
     free(o->idxs_rev); free(o->idxs_rev_mem);
-    for (i = 0; i < 18; ++i) free(o->p[i]);
+    for (i = 0; i < 15; ++i) free(o->p[i]);
     free(o);
 }
 """
@@ -218,14 +218,14 @@ def _library():
     key = hashlib.sha256("\n".join([_SOURCE, cc, *flags, ca.__version__]).encode()).hexdigest()[:20]
     lib = default_cache_dir() / f"leosim_hpipm_{key}.so"
     try:
-        if not lib.exists():
+        if not lib.exists():  # build in a private directory, then rename (atomic)
             lib.parent.mkdir(parents=True, exist_ok=True)
-            src = lib.with_suffix(".c")
-            src.write_text(_SOURCE)
-            tmp = lib.with_suffix(".so.tmp")
-            subprocess.run([cc, *flags, str(src), "-o", str(tmp), "-lhpipm", "-lblasfeo", "-lm"],
-                           check=True, capture_output=True, text=True)
-            tmp.replace(lib)
+            with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+                src, out = pathlib.Path(tmp) / "leosim_hpipm.c", pathlib.Path(tmp) / lib.name
+                src.write_text(_SOURCE)
+                subprocess.run([cc, *flags, str(src), "-o", str(out), "-lhpipm", "-lblasfeo", "-lm"],
+                               check=True, capture_output=True, text=True)
+                os.replace(out, lib)
         so = ctypes.CDLL(str(lib))
     except (OSError, subprocess.CalledProcessError) as err:
         _LIB_ERROR = (getattr(err, "stderr", "") or str(err)).strip()[:300]
