@@ -42,10 +42,13 @@ import numpy as np
 
 from symbolic.codegen import default_cache_dir, find_compiler
 
-__all__ = ["HpipmOCP", "available", "stage_layout", "MODES"]
+__all__ = ["HpipmOCP", "available", "stage_layout", "MODES", "BLOCKS"]
 
 MODES = {"speed_abs": 0, "speed": 1, "balance": 2, "robust": 3}
 """hpipm's ``enum hpipm_mode``."""
+
+BLOCKS = ("A", "B", "b", "Q", "S", "R", "q", "r", "lbu", "ubu", "C", "D", "lg", "ug")
+"""The stage blocks in the order of the flat data (:func:`stage_layout`)."""
 
 _SOURCE = r"""
 #include <stdlib.h>
@@ -259,7 +262,7 @@ def stage_layout(nx, nu, ng) -> list[tuple[str, int, tuple[int, int]]]:
                 "S": (nu[k], nx[k]), "R": (nu[k], nu[k]), "q": (nx[k], 1), "r": (nu[k], 1),
                 "lbu": (nu[k], 1), "ubu": (nu[k], 1), "C": (ng[k], nx[k]), "D": (ng[k], nu[k]),
                 "lg": (ng[k], 1), "ug": (ng[k], 1)}
-        out += [(name, k, shape) for name, shape in dims.items()]
+        out += [(name, k, dims[name]) for name in BLOCKS]
     return out
 
 

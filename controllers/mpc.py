@@ -276,7 +276,7 @@ class PointingMPC:
         p = ca.vertcat(P_x0, ca.vec(P_env), ca.vec(P_q), ca.vec(P_w), P_h)
         g = ca.vertcat(*g_parts)
         f = ca.sumsqr(r)
-        self._nw_, self._nv = nw, wv.numel()
+        self._nv = wv.numel()
         self._idx_x = (nx + nu) * np.arange(N + 1)[:, None] + np.arange(nx)  # (N+1, nx)
         self._idx_u = (nx + nu) * np.arange(N)[:, None] + nx + np.arange(nu)  # (N, nu)
         self._shift_u = self._idx_u[np.minimum(np.arange(1, N + 1), N - 1)]
@@ -345,6 +345,8 @@ class PointingMPC:
         ``r = 2 J_uᵀr`` (the Gauss-Newton model of ``|r|²``), the linearised step
         ``A = ∂F/∂x``, ``B = ∂F/∂u``, ``b = F(x̄, ū) − x̄_{k+1}``, input boxes shifted by ``ū``
         and the (linear) wheel-speed rows ``C = ∂Ω/∂x`` with bounds ``±1 − Ω(x̄)``."""
+        from controllers._hpipm import BLOCKS
+
         m, st = self.model, self._stage
         nx, nu, nw = m.nx, m.nu, m.n_wheels
         xs, us, xn = ca.SX.sym("xs", nx), ca.SX.sym("us", nu), ca.SX.sym("xs_next", nx)
@@ -370,8 +372,7 @@ class PointingMPC:
         ng = nw if has_x else 0
         sp = st["speed"](xs) if ng else ca.SX(0, 1)
         blk.update(C=ca.jacobian(sp, xv), D=ca.SX(ng, nu if has_u else 0), lg=-1.0 - sp, ug=1.0 - sp)
-        order = ("A", "B", "b", "Q", "S", "R", "q", "r", "lbu", "ubu", "C", "D", "lg", "ug")
-        out = ca.vertcat(*[ca.vec(ca.densify(blk[k])) for k in order if k in blk])
+        out = ca.vertcat(*[ca.vec(ca.densify(blk[k])) for k in BLOCKS if k in blk])
         ins = {"first": [xs, us, xn, env], "mid": [xs, us, xn, env, q_ref, w_ref, h_nom],
                "last": [xs, q_ref, w_ref, h_nom]}[kind]
         return ca.Function(f"qp_{kind}", ins, [out])
@@ -415,7 +416,9 @@ class PointingMPC:
         dims = ([0] + [nx] * N, [nu] * N + [0], [0] + [nw] * N)
         self._qp_data = FastFunction(fn, copy=False)
         self._qp = HpipmOCP(*dims, mode="speed", iter_max=50, tol_stat=1e-8, tol=1e-10, ric_alg=0)
-        assert self._qp.n_data == fn.nnz_out(0) == sum(r * c for _, _, (r, c) in stage_layout(*dims))
+        if not self._qp.n_data == fn.nnz_out(0) == sum(r * c for _, _, (r, c) in stage_layout(*dims)):
+            raise RuntimeError(f"PointingMPC: QP data of {fn.nnz_out(0)} values, hpipm expects "
+                               f"{self._qp.n_data}")
 
     def _make_solver(self, nlp, r, wv, p):
         jit = ({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}}
@@ -524,8 +527,7 @@ class PointingMPC:
         w = guess.copy()
         w[self.model.nx:] += step  # x_0 is fixed: the QP's variables are u_0, x_1, …, x_N
         status = self._qp.status
-        return w, {"success": status == "SUCCESS", "return_status": status, "iter_count": 1,
-                   "qp_iterations": self._qp.iterations}
+        return w, {"success": status == "SUCCESS", "return_status": status, "iter_count": 1}
 
     def _initial_guess(self, xs0, shift=True):
         if self._guess is None:  # cold: every node at the current state, no input
