@@ -15,7 +15,8 @@ All on the 3-wheel variant of the default scenario (nadir pointing).
   the shifted previous plan is used, then the PD fallback; ``fallback_count`` counts every
   such step, and the first solve after the window succeeds (cold start);
 - the hand-built QP step ("rti-qp": stage-wise QP data, hpipm's OCP solver called
-  directly) equals sqpmethod's RTI step (1e-9, measured 3e-10);
+  directly) equals sqpmethod's RTI step (1e-9, measured 3e-10), also without wheels (1e-6,
+  measured 1e-8);
 - closed loop, perfect knowledge, RTI (both forms) with N = 20 at 1 s: ≤ 0.5° RMS after
   100 s (measured 0.007°), dipole, wheel torque and wheel speed limits never exceeded, no
   fallback.
@@ -106,6 +107,19 @@ def test_direct_rti_equals_sqpmethod_rti():
         ub = b.solve(x0, env, q_ref, w_ref, shift=False)
     np.testing.assert_allclose(ub / b._su, ua / a._su, atol=1e-6)
     assert all(r.success for r in b.stats)
+
+
+def test_direct_rti_without_wheels():
+    """Coils only (no wheel states, no speed constraints): the "rti-qp" step equals
+    sqpmethod's to 1e-6 of the bounds (measured 1e-8, CasADi's hpipm tolerance)."""
+    s = nadir_case(error_deg=(5.0, -4.0, 3.0))
+    s = s.replace(spacecraft=dataclasses.replace(s.spacecraft, wheels=()))
+    model, x0, env, q_ref, w_ref = problem(s)
+    a = PointingMPC(Nadir(), horizon=N, solver="rti", model=model)
+    b = PointingMPC(Nadir(), horizon=N, solver="rti-qp", model=model)
+    ua, ub = a.solve(x0, env, q_ref, w_ref), b.solve(x0, env, q_ref, w_ref)
+    assert b.stats[-1].success and ub.shape == (N, 3)
+    np.testing.assert_allclose(ub / b._su, ua / a._su, atol=1e-6)
 
 
 def test_cost_is_sign_invariant():
