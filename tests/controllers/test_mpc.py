@@ -196,6 +196,26 @@ def test_closed_loop_nadir_ipopt_matches_rti():
     assert rms(ei) <= 0.5 and abs(rms(er) - rms(ei)) < 0.05
 
 
+@pytest.mark.slow
+def test_default_scenario_with_compiled_rti_qp():
+    """The default scenario (one wheel + coils, MEKF in the loop, one orbit) with
+    ``pointing_options = {solver = "rti-qp", jit = true}``: the issue's <= 2 deg RMS
+    (measured 0.91 deg, "rti" 0.90 deg), every solve successful, limits kept."""
+    from simulation.scenario import Scenario
+
+    scn = Scenario.default()
+    opts = dict(scn.fsw.options, pointing_options={"solver": "rti-qp", "jit": True})
+    scn = scn.replace(fsw=dataclasses.replace(scn.fsw, options=opts))
+    res = run(scn, progress=False)
+    s = res.summary
+    mpc = s["flight_software"]["point.controller"]
+    assert mpc["solver"] == "rti-qp/hpipm" and mpc["solves"] > 1000
+    assert mpc["fallback_count"] == mpc["failures"] == 0
+    assert s["pointing_error_deg"]["rms"] <= 2.0
+    assert np.all(np.abs(res.dipole) <= np.asarray(scn.spacecraft.magnetorquer.max_dipole) * (1 + 1e-9))
+    assert np.max(np.abs(res.wheel_speed)) <= scn.spacecraft.wheels[0].max_speed * (1 + 1e-9)
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match="solver"):
         PointingMPC(Nadir(), solver="magic")
