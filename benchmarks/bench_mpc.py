@@ -22,9 +22,9 @@ IPOPT's accuracy, taken here as |RMS − RMS_IPOPT| ≤ ``ACCURACY_TOL`` deg wit
 The machine's two cores are shared, so tail times vary from run to run.
 
 Measured (2 shared cores, load ~1; see docs/controllers.md for the full table):
-``rti-qp-compiled`` N = 20 median 0.32 ms / p99 0.66-0.76 ms, N = 30 0.45 ms / 0.85-0.95
-ms, pointing RMS that of ``rti`` (to 1e-6 deg) and within 1.4e-4 deg of IPOPT's, no
-fallback; first build ~2 s.
+``rti-qp-compiled`` N = 20 median 0.32 ms / p99 0.56-0.76 ms, N = 30 0.45-0.69 ms /
+0.85-1.8 ms (load average 1-2.3), pointing RMS that of ``rti`` (to 1e-6 deg) and within
+1.4e-4 deg of IPOPT's, no fallback; first build ~2 s.
 """
 
 from __future__ import annotations
