@@ -2,10 +2,11 @@
 
 All on the 3-wheel variant of the default scenario (nadir pointing).
 
-- the SQP and repeated real-time iterations (Gauss-Newton, hpipm) reach IPOPT's optimum
-  (the KKT point does not depend on the Hessian approximation): cost to 1e-6, first wheel
-  torques to 1e-3 of their bound, first dipole to 1e-2 of its bound (measured 6e-3: the
-  cost is nearly flat in the dipole);
+- the SQP and repeated real-time iterations (Gauss-Newton, hpipm; both RTI forms) reach
+  IPOPT's optimum (the KKT point does not depend on the Hessian approximation): cost to
+  1e-6, first wheel torques to 1e-3 of their bound, first dipole to 1e-2 of its bound
+  (measured 6e-3 against IPOPT at its default tolerance 1e-8: the cost is nearly flat in
+  the dipole; "rti-qp" iterated is within 3e-8 of IPOPT solved to 1e-13);
 - sqpmethod with hpipm, osqp or qrqp reaches IPOPT's optimal cost (1e-6);
 - the cost is sign-invariant: q_ref and −q_ref give the same plan (1e-8);
 - with a wheel-speed limit low enough to bind, the plan keeps every wheel within it and
@@ -13,7 +14,9 @@ All on the 3-wheel variant of the default scenario (nadir pointing).
 - a forced failure (NaN environment over 30 s, both RTI forms) never reaches the actuators:
   the shifted previous plan is used, then the PD fallback; ``fallback_count`` counts every
   such step, and the first solve after the window succeeds (cold start);
-- the hand-built QP step ("rti-qp") equals sqpmethod's RTI step (1e-9);
+- the hand-built QP step ("rti-qp": stage-wise QP data, hpipm's OCP solver called
+  directly) equals sqpmethod's RTI step (1e-9, measured 3e-10), also without wheels (1e-6,
+  measured 1e-8);
 - closed loop, perfect knowledge, RTI (both forms) with N = 20 at 1 s: ≤ 0.5° RMS after
   100 s (measured 0.007°), dipole, wheel torque and wheel speed limits never exceeded, no
   fallback.
@@ -63,11 +66,14 @@ def test_sqp_and_rti_reach_the_ipopt_optimum():
     cost_ref = float(ref._cost(ref._guess, p))
     sqp = PointingMPC(Nadir(), horizon=N, solver="sqp", model=model)
     u_sqp = scaled_u0(sqp, sqp.solve(x0, env, q_ref, w_ref))
-    rti = PointingMPC(Nadir(), horizon=N, solver="rti", model=model)
-    for _ in range(15):  # the same problem again: each call is one more SQP iteration
-        u_rti = scaled_u0(rti, rti.solve(x0, env, q_ref, w_ref, shift=False))
-    assert all(r.iterations == 1 for r in rti.stats)
-    for c, u in ((sqp, u_sqp), (rti, u_rti)):
+    iterated = []
+    for solver in ("rti", "rti-qp"):
+        rti = PointingMPC(Nadir(), horizon=N, solver=solver, model=model)
+        for _ in range(15):  # the same problem again: each call is one more SQP iteration
+            u_rti = scaled_u0(rti, rti.solve(x0, env, q_ref, w_ref, shift=False))
+        assert all(r.iterations == 1 and r.success for r in rti.stats)
+        iterated.append((rti, u_rti))
+    for c, u in ((sqp, u_sqp), *iterated):
         assert float(c._cost(c._guess, p)) == pytest.approx(cost_ref, rel=1e-6)
         np.testing.assert_allclose(u[3:], u_ref[3:], atol=1e-3)  # wheel torques
         # the dipole barely changes the cost (flat direction): equal to 1 % of its bound
@@ -101,6 +107,19 @@ def test_direct_rti_equals_sqpmethod_rti():
         ub = b.solve(x0, env, q_ref, w_ref, shift=False)
     np.testing.assert_allclose(ub / b._su, ua / a._su, atol=1e-6)
     assert all(r.success for r in b.stats)
+
+
+def test_direct_rti_without_wheels():
+    """Coils only (no wheel states, no speed constraints): the "rti-qp" step equals
+    sqpmethod's to 1e-6 of the bounds (measured 1e-8, CasADi's hpipm tolerance)."""
+    s = nadir_case(error_deg=(5.0, -4.0, 3.0))
+    s = s.replace(spacecraft=dataclasses.replace(s.spacecraft, wheels=()))
+    model, x0, env, q_ref, w_ref = problem(s)
+    a = PointingMPC(Nadir(), horizon=N, solver="rti", model=model)
+    b = PointingMPC(Nadir(), horizon=N, solver="rti-qp", model=model)
+    ua, ub = a.solve(x0, env, q_ref, w_ref), b.solve(x0, env, q_ref, w_ref)
+    assert b.stats[-1].success and ub.shape == (N, 3)
+    np.testing.assert_allclose(ub / b._su, ua / a._su, atol=1e-6)
 
 
 def test_cost_is_sign_invariant():
@@ -177,11 +196,33 @@ def test_closed_loop_nadir_ipopt_matches_rti():
     assert rms(ei) <= 0.5 and abs(rms(er) - rms(ei)) < 0.05
 
 
+@pytest.mark.slow
+def test_default_scenario_with_compiled_rti_qp():
+    """The default scenario (one wheel + coils, MEKF in the loop, one orbit) with
+    ``pointing_options = {solver = "rti-qp", jit = true}``: the issue's <= 2 deg RMS
+    (measured 0.91 deg, "rti" 0.90 deg), every solve successful, limits kept."""
+    from simulation.scenario import Scenario
+
+    scn = Scenario.default()
+    opts = dict(scn.fsw.options, pointing_options={"solver": "rti-qp", "jit": True})
+    scn = scn.replace(fsw=dataclasses.replace(scn.fsw, options=opts))
+    res = run(scn, progress=False)
+    s = res.summary
+    mpc = s["flight_software"]["point.controller"]
+    assert mpc["solver"] == "rti-qp/hpipm" and mpc["solves"] > 1000
+    assert mpc["fallback_count"] == mpc["failures"] == 0
+    assert s["pointing_error_deg"]["rms"] <= 2.0
+    assert np.all(np.abs(res.dipole) <= np.asarray(scn.spacecraft.magnetorquer.max_dipole) * (1 + 1e-9))
+    assert np.max(np.abs(res.wheel_speed)) <= scn.spacecraft.wheels[0].max_speed * (1 + 1e-9)
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match="solver"):
         PointingMPC(Nadir(), solver="magic")
     with pytest.raises(ValueError, match="horizon"):
         PointingMPC(Nadir(), horizon=1)
+    with pytest.raises(ValueError, match="osqp"):
+        PointingMPC(Nadir(), solver="rti-qp", qp_solver="osqp")
     with pytest.raises(TypeError):
         PointingMPC("nadir")
     model, x0, env, q_ref, w_ref = problem()
