@@ -19,6 +19,8 @@ as structured QP solvers need; Diehl et al. [2]_).
 
 Solvers (``solver=``):
 
+- ``"auto"``: ``"rti-qp"`` compiled (``jit=True``) where a C compiler and CasADi's hpipm
+  headers are found, else ``"rti"`` with a RuntimeWarning (the default scenario's choice).
 - ``"ipopt"``: the reference, IPOPT with the exact Hessian, solved to convergence.
 - ``"sqp"``: CasADi ``sqpmethod`` with the Gauss-Newton Hessian and a structured QP solver
   (``qp_solver``: ``"hpipm"`` (default, Riccati interior point for OCP structure),
@@ -59,6 +61,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 
 import casadi as ca
@@ -76,6 +79,18 @@ __all__ = ["PointingMPC", "MPCWeights", "SolveRecord"]
 
 SOLVERS = ("ipopt", "sqp", "rti", "rti-qp")
 QP_SOLVERS = ("hpipm", "osqp", "qrqp")
+
+
+def _real_time_setting(jit: bool) -> tuple[str, bool]:
+    """``solver="auto"``: ``("rti-qp", True)`` when the hpipm shim builds here, else
+    ``("rti", jit)`` with a RuntimeWarning saying why."""
+    from controllers._hpipm import available
+
+    ok, why = available()
+    if ok:
+        return "rti-qp", True
+    warnings.warn(f"PointingMPC: solver='auto' falls back to 'rti' ({why})", RuntimeWarning, stacklevel=3)
+    return "rti", jit
 
 
 @dataclass(frozen=True)
@@ -127,7 +142,7 @@ class PointingMPC:
         Step, s (also the assumed flight-software period in ``command``).
     substeps : int
         RK4 sub-steps per ``dt`` in the prediction model.
-    solver : {"rti", "rti-qp", "sqp", "ipopt"}
+    solver : {"rti", "rti-qp", "auto", "sqp", "ipopt"}
     qp_solver : {"hpipm", "osqp", "qrqp"}
         QP solver of the SQP settings.
     weights : MPCWeights
@@ -174,8 +189,10 @@ class PointingMPC:
             raise ValueError(f"PointingMPC: horizon={horizon!r} must be an integer >= 2")
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"PointingMPC: dt={dt!r} s must be positive")
+        if solver == "auto":
+            solver, jit = _real_time_setting(jit)
         if solver not in SOLVERS:
-            raise ValueError(f"PointingMPC: solver={solver!r}; choose from {SOLVERS}")
+            raise ValueError(f"PointingMPC: solver={solver!r}; choose from {SOLVERS + ('auto',)}")
         if qp_solver not in QP_SOLVERS:
             raise ValueError(f"PointingMPC: qp_solver={qp_solver!r}; choose from {QP_SOLVERS}")
         if solver == "rti-qp" and qp_solver != "hpipm":

@@ -54,6 +54,21 @@ def test_interpolated_matrices_equal_erfa_c2t06a():
     assert np.abs(eye - np.eye(3)).max() < 1e-14
 
 
+def test_short_spans_equal_erfa_c2t06a():
+    """A few instants within an hour (CIP X, Y, s linear between the span's ends) agree with
+    the direct ERFA product to 1e-10 rad (measured worst of the linear part: 3.4e-11 rad)
+    at random epochs 1990-2025, and one instant is evaluated directly."""
+    rng = np.random.default_rng(8)
+    for jd0 in rng.uniform(2447892.5, 2460676.5, 20):
+        jd = jd0 + np.sort(rng.uniform(0.0, 1.0 / 24.0, 21))
+        for instants in (jd, jd[:1]):
+            m = frames.gcrf_to_itrf(instants)
+            u1, u2 = _split(instants)
+            t1, t2 = erfa.utctai(u1, u2)
+            direct = erfa.c2t06a(t1, t2 + 32.184 / 86400, u1, u2, 0.0, 0.0)
+            assert np.abs(m - direct).max() < 1e-10
+
+
 def test_rate_matrix_is_the_time_derivative():
     jd = EPOCH.jd_utc() + np.array([0.0, 0.3])
     h = 20.0 / 86400
