@@ -55,6 +55,16 @@ class ScenarioError(ValueError):
 _REQUIRED = object()
 
 
+def _is_number(x) -> bool:
+    """True for a parsed TOML integer or float (Python's ``bool`` is an ``int``; not here)."""
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _is_number_list(x) -> bool:
+    """True for a list whose every entry is a number in the sense of :func:`_is_number`."""
+    return isinstance(x, list) and all(_is_number(v) for v in x)
+
+
 def load_toml(path) -> dict:
     """Parse a TOML file; a syntax error becomes :class:`ScenarioError` naming the file."""
     path = Path(path)
@@ -101,12 +111,19 @@ class Table:
     def has(self, name: str) -> bool:
         return name in self.data
 
-    def _find(self, name: str, dim: str):
-        """(key, raw value, factor) of the one spelling of ``name`` present, or None."""
+    def _find(self, name: str, dim: str, default):
+        """(key, raw value, factor) of the one spelling of ``name`` present.
+
+        None when no spelling is present and a ``default`` is given; a
+        :class:`ScenarioError` when none is present and the key is required (the message
+        lists the accepted spellings), or when more than one is present.
+        """
         found = [(name + suf, fac) for suf, fac in UNITS[dim].items() if name + suf in self.data]
         if len(found) > 1:
             raise self.error(name, "given more than once: " + ", ".join(k for k, _ in found))
         if not found:
+            if default is _REQUIRED:
+                raise self.error(name, self._required_msg(name, dim))
             return None
         k, fac = found[0]
         self._used.add(k)
@@ -115,13 +132,11 @@ class Table:
     def number(self, name: str, dim: str = "-", default=_REQUIRED, *, min=None, max=None,
                positive: bool = False, nonneg: bool = False, integer: bool = False) -> float:
         """A scalar in SI units; ``default`` (already SI) when absent, else required."""
-        hit = self._find(name, dim)
+        hit = self._find(name, dim, default)
         if hit is None:
-            if default is _REQUIRED:
-                raise self.error(name, self._required_msg(name, dim))
             return default
         k, raw, fac = hit
-        if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+        if not _is_number(raw):
             raise self._err_key(k, f"expected a number, got {raw!r}")
         if integer:
             if not isinstance(raw, int):
@@ -159,17 +174,13 @@ class Table:
 
         ``scalar_ok``: a single number is broadcast to ``n`` entries.
         """
-        hit = self._find(name, dim)
+        hit = self._find(name, dim, default)
         if hit is None:
-            if default is _REQUIRED:
-                raise self.error(name, self._required_msg(name, dim))
             return None if default is None else np.array(default, dtype=float)
         k, raw, fac = hit
-        if scalar_ok and isinstance(raw, (int, float)) and not isinstance(raw, bool) and n:
+        if scalar_ok and _is_number(raw) and n:
             raw = [raw] * n
-        if not isinstance(raw, list) or not all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) for x in raw
-        ):
+        if not _is_number_list(raw):
             raise self._err_key(k, f"expected a list of numbers, got {raw!r}")
         if n is not None and len(raw) != n:
             raise self._err_key(k, f"expected {n} numbers, got {len(raw)}")
@@ -191,16 +202,12 @@ class Table:
 
     def matrix3(self, name: str, dim: str = "-", default=_REQUIRED) -> np.ndarray:
         """A 3×3 matrix (list of three lists of three numbers) in SI."""
-        hit = self._find(name, dim)
+        hit = self._find(name, dim, default)
         if hit is None:
-            if default is _REQUIRED:
-                raise self.error(name, self._required_msg(name, dim))
             return None if default is None else np.array(default, dtype=float)
         k, raw, fac = hit
         ok = isinstance(raw, list) and len(raw) == 3 and all(
-            isinstance(row, list) and len(row) == 3
-            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in row)
-            for row in raw
+            _is_number_list(row) and len(row) == 3 for row in raw
         )
         if not ok:
             raise self._err_key(k, f"expected a 3x3 matrix (three lists of three numbers), got {raw!r}")
@@ -264,10 +271,9 @@ class Table:
             name, value = k, raw
             for suf, fac in suffixes:
                 if k.endswith(suf) and len(k) > len(suf):
-                    if isinstance(raw, (int, float)) and not isinstance(raw, bool):
+                    if _is_number(raw):
                         name, value = k[: -len(suf)], float(raw) * fac
-                    elif isinstance(raw, list) and raw and all(
-                            isinstance(x, (int, float)) and not isinstance(x, bool) for x in raw):
+                    elif raw and _is_number_list(raw):
                         name, value = k[: -len(suf)], [float(x) * fac for x in raw]
                     break
             if name in out:
