@@ -81,11 +81,18 @@ def gravity_gradient_torque(q, r_gcrf, inertia, mu: float = MU_EARTH):
     return 3.0 * mu / (r2 * r2 * ca.sqrt(r2)) * ca.cross(r_b, ca.mtimes(ca.DM(inertia), r_b))
 
 
-def _facet_arrays(facets: Sequence[Facet]):
+def _facet_arrays(facets: Sequence[Facet], *properties: str):
+    """Unit normals (n_f, 3), centres of pressure (n_f, 3) m and areas (n_f,) m², body,
+    then one (n_f,) array per named :class:`Facet` attribute in ``properties``."""
     normals = np.array([f.normal for f in facets]).reshape(-1, 3)
     cps = np.array([f.center_of_pressure for f in facets]).reshape(-1, 3)
     area = np.array([f.area for f in facets])
-    return normals, cps, area
+    return (normals, cps, area, *(np.array([getattr(f, p) for f in facets]) for p in properties))
+
+
+def _no_surface_load():
+    """Force and torque (N, N·m, body) on a spacecraft without facets: both zero."""
+    return ca.DM.zeros(3, 1), ca.DM.zeros(3, 1)
 
 
 def aero_drag(
@@ -118,10 +125,8 @@ def aero_drag(
     Wertz (1978), sec. 17.2 [1]_.
     """
     if len(facets) == 0:
-        z = ca.DM.zeros(3, 1)
-        return z, z
-    n, cp, area = _facet_arrays(facets)
-    cd = np.array([f.drag_coefficient for f in facets])
+        return _no_surface_load()
+    n, cp, area, cd = _facet_arrays(facets, "drag_coefficient")
     v_b = rotate_inv(_ca(q), _ca(v_gcrf))
     speed = ca.sqrt(ca.dot(v_b, v_b))
     cosines = ca.mtimes(ca.DM(n), v_b) / ca.fmax(speed, 1e-12)
@@ -175,11 +180,8 @@ def solar_radiation_pressure(
     Gill (2000), sec. 3.4 [3]_.
     """
     if len(facets) == 0:
-        z = ca.DM.zeros(3, 1)
-        return z, z
-    n, cp, area = _facet_arrays(facets)
-    spec = np.array([f.specular for f in facets])
-    diff = np.array([f.diffuse for f in facets])
+        return _no_surface_load()
+    n, cp, area, spec, diff = _facet_arrays(facets, "specular", "diffuse")
     s_b = rotate_inv(_ca(q), _ca(s_gcrf))
     c = positive_part(ca.mtimes(ca.DM(n), s_b), smooth, width)
     a = ca.DM(area * (1.0 - spec)) * c  # coefficient of ŝ per facet

@@ -110,6 +110,18 @@ def test_srp_rotated_body_matches_body_frame_computation():
     assert _np(f) == pytest.approx(expected, rel=RTOL, abs=RTOL * np.linalg.norm(expected))
 
 
+def test_no_facets_no_surface_forces():
+    """A spacecraft without facets feels exactly zero drag and SRP (3-vectors, not empty)."""
+    q = _qz(0.4)
+    loads = [
+        D.aero_drag(q, [7.5e3, 0.0, 0.0], 1e-12, []),
+        D.solar_radiation_pressure(q, [1.0, 0.0, 0.0], 1.0, 1.0, []),
+    ]
+    for force, torque in loads:
+        assert _np(force).tolist() == [0.0, 0.0, 0.0]
+        assert _np(torque).tolist() == [0.0, 0.0, 0.0]
+
+
 def test_residual_dipole_torque_hand_computed():
     q = _qz(np.pi / 2)  # body x → GCRF y
     b_gcrf = np.array([0.0, 3e-5, 1e-5])  # body: (3e-5, 0, 1e-5)
