@@ -2,21 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import pathlib
 
 import pytest
 
-EXAMPLE = pathlib.Path(__file__).parents[1] / "examples" / "pointing_pd_vs_mpc.py"
+from tests._examples import load_example
 
 
 @pytest.fixture(scope="module")
 def example():
-    spec = importlib.util.spec_from_file_location("pointing_pd_vs_mpc", EXAMPLE)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_example("pointing_pd_vs_mpc")
 
 
 def test_example_runs_and_passes_its_check(example, tmp_path, capsys):
