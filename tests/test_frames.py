@@ -19,25 +19,27 @@ R_TEME = np.array([5094.18016210, 6127.64465950, 6380.34453270]) * 1e3
 V_TEME = np.array([-4.746131487, 0.785818041, 5.531931288]) * 1e3
 
 
-def test_itrf_to_gcrf_vallado_example():
-    # tolerance 1 m / 1 mm/s: the example's GCRF values are printed to the mm, and leosim
-    # omits the example's celestial-pole offsets dX, dY (~0.0002" ≈ 6 mm here)
-    r, v = frames.itrf_to_gcrf(R_ITRF, V_ITRF, EPOCH.jd_utc(), **EOP)
+@pytest.mark.parametrize(
+    "to_gcrf, from_gcrf, r_in, v_in",
+    [
+        # Vallado (2013), Example 3-15: ITRF -> GCRF
+        pytest.param(frames.itrf_to_gcrf, frames.gcrf_to_itrf_state, R_ITRF, V_ITRF, id="itrf"),
+        # Vallado et al. (2006), AIAA 2006-6753, §"TEME": the worked conversion
+        pytest.param(frames.teme_to_gcrf, frames.gcrf_to_teme, R_TEME, V_TEME, id="teme"),
+    ],
+)
+def test_worked_example_to_gcrf_and_back(to_gcrf, from_gcrf, r_in, v_in):
+    """The published GCRF state to 1 m / 1 mm/s, and the inverse back to 1 µm / 1 nm/s.
+
+    The examples' GCRF values are printed to the mm, and leosim omits their celestial-pole
+    offsets dX, dY (~0.0002" ≈ 6 mm here).
+    """
+    r, v = to_gcrf(r_in, v_in, EPOCH.jd_utc(), **EOP)
     assert np.linalg.norm(r - R_GCRF) < 1.0
     assert np.linalg.norm(v - V_GCRF) < 1e-3
-    r2, v2 = frames.gcrf_to_itrf_state(r, v, EPOCH.jd_utc(), **EOP)
-    np.testing.assert_allclose(r2, R_ITRF, atol=1e-6)
-    np.testing.assert_allclose(v2, V_ITRF, atol=1e-9)
-
-
-def test_teme_to_gcrf_revisiting_spacetrack_report_3():
-    # Vallado et al. (2006), AIAA 2006-6753, §"TEME": the worked conversion, to 1 m
-    r, v = frames.teme_to_gcrf(R_TEME, V_TEME, EPOCH.jd_utc(), **EOP)
-    assert np.linalg.norm(r - R_GCRF) < 1.0
-    assert np.linalg.norm(v - V_GCRF) < 1e-3
-    r2, v2 = frames.gcrf_to_teme(r, v, EPOCH.jd_utc(), **EOP)
-    np.testing.assert_allclose(r2, R_TEME, atol=1e-6)
-    np.testing.assert_allclose(v2, V_TEME, atol=1e-9)
+    r2, v2 = from_gcrf(r, v, EPOCH.jd_utc(), **EOP)
+    np.testing.assert_allclose(r2, r_in, atol=1e-6)
+    np.testing.assert_allclose(v2, v_in, atol=1e-9)
 
 
 def test_interpolated_matrices_equal_erfa_c2t06a():

@@ -16,16 +16,22 @@ ARCSEC = np.pi / (180.0 * 3600.0)
 JD_1990 = 2447892.5
 JD_2040 = 2466154.5
 
+# Against DE421 over 1990–2040: position function, max direction error (rad), max distance
+# error (m). Measured: Sun 0.0144", 5.7 km; Moon 16.3" (17.7" on the hourly grid), 12.9 km.
+BODIES = {
+    "sun": (sun_position, 2.0 * ARCSEC, 20e3),
+    "moon": (moon_position, 20.0 * ARCSEC, 20e3),
+}
+
 
 @pytest.fixture(scope="module")
 def reference():
-    """Random UTC instants 1990–2040 and DE421 geocentric Sun and Moon (m, ICRF)."""
+    """Random UTC instants 1990–2040 and DE421 geocentric Sun and Moon (m, ICRF) by body."""
     rng = np.random.default_rng(20260101)
     jd_utc = rng.uniform(JD_1990, JD_2040, 20_000)
     eph = jplephem.Ephemeris(de421)
     # DE421 is in TDB; the same TDB instants the code uses (TDB − TT is tested below).
-    sun, moon = _de421_geocentric(eph, jd_utc)
-    return jd_utc, sun, moon
+    return jd_utc, _de421_geocentric(eph, jd_utc)
 
 
 def _angle(a, b):
@@ -37,38 +43,38 @@ def _dist_err(a, b):
     return np.abs(np.linalg.norm(a, axis=-1) - np.linalg.norm(b, axis=-1))
 
 
-def test_sun_against_de421(reference):
-    """Sun direction ≤ 2" (measured 0.0144"), distance ≤ 20 km (measured 5.7 km)."""
-    jd, sun, _ = reference
-    r = sun_position(jd)
+def _assert_matches_de421(body, jd, truth):
+    """``body``'s position at ``jd`` within its :data:`BODIES` tolerances of DE421's ``truth``."""
+    position, max_angle, max_dist = BODIES[body]
+    r = position(jd)
     assert r.shape == (jd.size, 3)
-    assert _angle(r, sun).max() < 2.0 * ARCSEC
-    assert _dist_err(r, sun).max() < 20e3
+    assert _angle(r, truth).max() < max_angle
+    assert _dist_err(r, truth).max() < max_dist
 
 
-def test_moon_against_de421(reference):
-    """Moon direction ≤ 20" (measured 16.3" here, 17.7" hourly), distance ≤ 20 km (12.9 km)."""
-    jd, _, moon = reference
-    r = moon_position(jd)
-    assert r.shape == (jd.size, 3)
-    assert _angle(r, moon).max() < 20.0 * ARCSEC
-    assert _dist_err(r, moon).max() < 20e3
+@pytest.mark.parametrize("body", BODIES)
+def test_against_de421(reference, body):
+    """Sun direction ≤ 2", Moon ≤ 20"; distance ≤ 20 km for both (see :data:`BODIES`)."""
+    jd, truth = reference
+    _assert_matches_de421(body, jd, truth[body])
 
 
 def test_low_precision_sun_against_de421(reference):
     """Almanac low-precision Sun: direction ≤ 0.012° = 43" (measured 39.3"), distance ≤ 2e-4
     (measured 8.6e-5)."""
-    jd, sun, _ = reference
+    jd, truth = reference
+    sun = truth["sun"]
     r = sun_position(jd, low_precision=True)
     assert _angle(r, sun).max() < 0.012 * np.pi / 180.0
     assert (_dist_err(r, sun) / np.linalg.norm(sun, axis=-1)).max() < 2e-4
 
 
 def _de421_geocentric(eph, jd_utc):
+    """DE421 geocentric Sun and Moon (m, ICRF) at UTC instants, keyed "sun" and "moon"."""
     tdb = _jd_tdb(jd_utc)
     moon = eph.position("moon", tdb).T * 1e3
     earth = eph.position("earthmoon", tdb).T * 1e3 - moon / (1.0 + EARTH_MOON_MASS_RATIO)
-    return eph.position("sun", tdb).T * 1e3 - earth, moon
+    return {"sun": eph.position("sun", tdb).T * 1e3 - earth, "moon": moon}
 
 
 @pytest.mark.slow
@@ -77,13 +83,10 @@ def test_hourly_1990_2040_against_de421():
     eph = jplephem.Ephemeris(de421)
     for start in np.arange(JD_1990, JD_2040, 1826.25):
         jd = start + np.arange(0.0, 1826.25, 1.0 / 24.0)
-        sun, moon = _de421_geocentric(eph, jd)
-        r_sun, r_moon = sun_position(jd), moon_position(jd)
-        assert _angle(r_sun, sun).max() < 2.0 * ARCSEC
-        assert _dist_err(r_sun, sun).max() < 20e3
-        assert _angle(r_moon, moon).max() < 20.0 * ARCSEC
-        assert _dist_err(r_moon, moon).max() < 20e3
-        assert _angle(sun_position(jd, low_precision=True), sun).max() < 0.012 * np.pi / 180.0
+        truth = _de421_geocentric(eph, jd)
+        for body in BODIES:
+            _assert_matches_de421(body, jd, truth[body])
+        assert _angle(sun_position(jd, low_precision=True), truth["sun"]).max() < 0.012 * np.pi / 180.0
 
 
 def test_tdb_minus_tt_against_erfa_dtdb():
