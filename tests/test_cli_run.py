@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from environment.orbit.sample_tles import AAUSAT2
 from simulation.cli import main
 from simulation.results import Results
 
@@ -63,9 +64,7 @@ def test_env_command_with_position(capsys):
 
 
 def test_env_command_with_tle(capsys):
-    tle = ["1 32788U 08021F   15227.82608814  .00001480  00000-0  15110-3 0  9997",
-           "2 32788  97.6474 275.2739 0011863 204.9398 155.1249 14.92031413395491"]
-    assert main(["env", "--tle", *tle, "--at", "2015-08-16T00:00:00Z"]) == 0
+    assert main(["env", "--tle", *AAUSAT2, "--at", "2015-08-16T00:00:00Z"]) == 0
     text = capsys.readouterr().out
     h = float(text.split(" h ")[1].split(" km")[0])
     assert 580.0 < h < 650.0  # AAUSAT-II's ~600 km orbit

@@ -1,17 +1,16 @@
 """Scenario loading: unit conversion, the built-in default, and errors naming key and file."""
 
+import json
 import math
 import textwrap
 
 import numpy as np
 import pytest
 
+from environment.orbit.sample_tles import AAUSAT2
 from simulation.scenario import Scenario, ScenarioError
 
-TLE = [
-    "1 32788U 08021F   15227.82608814  .00001480  00000-0  15110-3 0  9997",
-    "2 32788  97.6474 275.2739 0011863 204.9398 155.1249 14.92031413395491",
-]
+TLE_KEY = f"tle = {json.dumps(list(AAUSAT2))}"
 
 MINIMAL = textwrap.dedent(f"""
     [scenario]
@@ -21,7 +20,7 @@ MINIMAL = textwrap.dedent(f"""
     dynamics_step_s = 0.1
     fsw_rate_hz = 2
     [orbit]
-    tle = {TLE!r}
+    {TLE_KEY}
     [environment]
     atmosphere = "exponential"
     [spacecraft]
@@ -33,7 +32,16 @@ MINIMAL = textwrap.dedent(f"""
     rate_deg_s = [1, 2, 3]
     [flight_software]
     type = "none"
-""").replace("'", '"')
+""")
+
+# MINIMAL with the orbit as osculating elements ([orbit.elements]) instead of the TLE
+WITH_ELEMENTS = MINIMAL.replace(TLE_KEY, textwrap.dedent("""
+    [orbit.elements]
+    altitude_km = 600
+    eccentricity = 0.001
+    inclination_deg = 97.8
+    raan_deg = 10
+    """))
 
 
 def write(tmp_path, text, name="foo.toml"):
@@ -95,18 +103,11 @@ def test_errors_name_key_and_file(tmp_path, change, message):
 
 
 def test_elements_orbit_and_errors(tmp_path):
-    text = MINIMAL.replace(f"tle = {TLE!r}".replace("'", '"'), textwrap.dedent("""
-        [orbit.elements]
-        altitude_km = 600
-        eccentricity = 0.001
-        inclination_deg = 97.8
-        raan_deg = 10
-        """))
-    s = Scenario.from_toml(write(tmp_path, text))
+    s = Scenario.from_toml(write(tmp_path, WITH_ELEMENTS))
     assert s.orbit.propagator == "kepler"
     assert s.orbit.elements["a"] == pytest.approx(6378137.0 + 600e3)
     assert s.orbit.inclination() == pytest.approx(math.radians(97.8))
-    bad = text.replace("eccentricity = 0.001", "eccentricity = 1.2")
+    bad = WITH_ELEMENTS.replace("eccentricity = 0.001", "eccentricity = 1.2")
     with pytest.raises(ScenarioError, match=r"orbit\.elements\.eccentricity: must be < 1"):
         Scenario.from_toml(write(tmp_path, bad))
 
@@ -115,16 +116,9 @@ def test_elements_orbit_with_each_state_propagator(tmp_path):
     """[orbit.elements] starts every propagator that takes elements (Brouwer-Lyddane and DSST
     included), and each starts where Kepler does to within its mean-element conversion:
     < 100 m (measured: Brouwer-Lyddane 0.8 m, DSST 12 m, Cowell 3e-9 m)."""
-    base = MINIMAL.replace(f"tle = {TLE!r}".replace("'", '"'), textwrap.dedent("""
-        [orbit.elements]
-        altitude_km = 600
-        eccentricity = 0.001
-        inclination_deg = 97.8
-        raan_deg = 10
-        """))
     r0 = {}
     for prop in ("kepler", "brouwer", "cowell", "dsst"):
-        text = base.replace("[orbit]\n", f'[orbit]\npropagator = "{prop}"\n', 1)
+        text = WITH_ELEMENTS.replace("[orbit]\n", f'[orbit]\npropagator = "{prop}"\n', 1)
         s = Scenario.from_toml(write(tmp_path, text))
         assert s.orbit.propagator == prop
         propagator, offset = s.orbit.build(s.epoch)
