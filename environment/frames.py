@@ -197,6 +197,9 @@ def _omega_cross(omega, r) -> np.ndarray:
 def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     """Position and velocity from GCRF to ITRF (m, m/s), the velocity relative to the Earth.
 
+    The other state transformations (:func:`itrf_to_gcrf`, :func:`teme_to_itrf`,
+    :func:`teme_to_gcrf`, :func:`gcrf_to_teme`) take the same arguments in the same order.
+
     Parameters
     ----------
     r_gcrf, v_gcrf : array_like, shape (3,) or (N, 3)
@@ -209,6 +212,7 @@ def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0
     Returns
     -------
     r_itrf, v_itrf : numpy.ndarray, shape like the inputs
+        Position (m) and velocity relative to the Earth (m/s), ITRF.
     """
     r = as_vectors(r_gcrf, "r_gcrf")
     v = as_vectors(v_gcrf, "v_gcrf")
@@ -220,20 +224,12 @@ def gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0
 
 
 def itrf_to_gcrf(r_itrf, v_itrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
-    """Position and Earth-relative velocity from ITRF to GCRF (m, m/s).
+    """Position and Earth-relative velocity from ITRF to GCRF (m, m/s), the inverse of
+    :func:`gcrf_to_itrf_state`.
 
-    Parameters
-    ----------
-    r_itrf, v_itrf : array_like, shape (3,) or (N, 3)
-        Position (m) and velocity (m/s) in ITRF (velocity relative to the Earth).
-    jd_utc : float or array_like, shape (N,)
-        Julian date(s), UTC, within 1900–2100.
-    dut1, xp, yp, lod : float or array_like
-        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
-
-    Returns
-    -------
-    r_gcrf, v_gcrf : numpy.ndarray, shape like the inputs
+    Parameters and returns as in :func:`gcrf_to_itrf_state`, with the state in and out
+    swapped: ``r_itrf, v_itrf`` (m, m/s; the velocity relative to the Earth) in ITRF go to
+    ``r_gcrf, v_gcrf`` (m, m/s) in GCRF.
     """
     r = as_vectors(r_itrf, "r_itrf")
     v = as_vectors(v_itrf, "v_itrf")
@@ -257,19 +253,8 @@ def teme_to_itrf(r_teme, v_teme, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
 
     TEME → PEF by the IAU-82 GMST, PEF → ITRF by polar motion (Vallado et al. 2006).
 
-    Parameters
-    ----------
-    r_teme, v_teme : array_like, shape (3,) or (N, 3)
-        Position (m) and velocity (m/s) in TEME.
-    jd_utc : float or array_like, shape (N,)
-        Julian date(s), UTC, within 1900–2100.
-    dut1, xp, yp, lod : float or array_like
-        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
-
-    Returns
-    -------
-    r_itrf, v_itrf : numpy.ndarray, shape like the inputs
-        Position (m) and Earth-relative velocity (m/s), ITRF.
+    Parameters and returns as in :func:`gcrf_to_itrf_state`, with the input state
+    ``r_teme, v_teme`` (m, m/s) in TEME instead of GCRF.
     """
     r = as_vectors(r_teme, "r_teme")
     v = as_vectors(v_teme, "v_teme")
@@ -282,21 +267,11 @@ def teme_to_itrf(r_teme, v_teme, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
 
 
 def teme_to_gcrf(r_teme, v_teme, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
-    """TEME (SGP4's frame) to GCRF, through ITRF (m, m/s).
+    """TEME (SGP4's frame) to GCRF, through ITRF (m, m/s): :func:`teme_to_itrf`, then
+    :func:`itrf_to_gcrf`.
 
-    Parameters
-    ----------
-    r_teme, v_teme : array_like, shape (3,) or (N, 3)
-        Position (m) and velocity (m/s) in TEME.
-    jd_utc : float or array_like, shape (N,)
-        Julian date(s), UTC.
-    dut1, xp, yp, lod : float or array_like
-        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
-
-    Returns
-    -------
-    r_gcrf, v_gcrf : numpy.ndarray, shape like the inputs
-        Position (m) and velocity (m/s), GCRF.
+    Parameters and returns as in :func:`gcrf_to_itrf_state`, with the input state
+    ``r_teme, v_teme`` (m, m/s) in TEME and the output ``r_gcrf, v_gcrf`` (m, m/s) in GCRF.
     """
     r, v = teme_to_itrf(r_teme, v_teme, jd_utc, dut1, xp, yp, lod)
     return itrf_to_gcrf(r, v, jd_utc, dut1, xp, yp, lod)
@@ -305,19 +280,8 @@ def teme_to_gcrf(r_teme, v_teme, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
 def gcrf_to_teme(r_gcrf, v_gcrf, jd_utc, dut1=0.0, xp=0.0, yp=0.0, lod=0.0):
     """GCRF to TEME (m, m/s), the inverse of :func:`teme_to_gcrf`.
 
-    Parameters
-    ----------
-    r_gcrf, v_gcrf : array_like, shape (3,) or (N, 3)
-        Position (m) and velocity (m/s) in GCRF.
-    jd_utc : float or array_like, shape (N,)
-        Julian date(s), UTC, within 1900–2100.
-    dut1, xp, yp, lod : float or array_like
-        Earth orientation: UT1 − UTC (s), polar motion (arcsec), excess length of day (s).
-
-    Returns
-    -------
-    r_teme, v_teme : numpy.ndarray, shape like the inputs
-        Position (m) and velocity (m/s), TEME.
+    Parameters and returns as in :func:`gcrf_to_itrf_state`, with the output state
+    ``r_teme, v_teme`` (m, m/s) in TEME instead of ITRF.
     """
     r_i, v_i = gcrf_to_itrf_state(r_gcrf, v_gcrf, jd_utc, dut1, xp, yp, lod)
     g = _teme_to_pef(jd_utc, dut1)

@@ -407,19 +407,11 @@ class IGRF:
         return np.stack([bx, by, bz], axis=-1).reshape(shape)
 
     def field_gcrf(self, r_gcrf, jd_utc) -> np.ndarray:
-        """Field vector in GCRF at inertial positions (rotated through ITRF).
+        """Field vector B (T) in GCRF axes at inertial positions ``r_gcrf`` (m, GCRF).
 
-        Parameters
-        ----------
-        r_gcrf : array_like, shape (3,) or (N, 3)
-            Positions, m, GCRF.
-        jd_utc : float or array_like, shape (N,)
-            Julian date(s), UTC.
-
-        Returns
-        -------
-        numpy.ndarray, shape like ``r_gcrf``
-            B in GCRF axes, T.
+        :meth:`field_itrf` at the positions rotated into ITRF by
+        :func:`environment.frames.gcrf_to_itrf` (without Earth-orientation data), the field
+        rotated back. Arguments and shapes as in :meth:`field_itrf`, with GCRF for ITRF.
         """
         return _field_gcrf(self.field_itrf, r_gcrf, jd_utc)
 
