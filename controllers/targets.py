@@ -35,6 +35,7 @@ import numpy as np
 from environment._checks import as_vectors
 from environment.constants import MU_EARTH
 from environment.frames import gcrf_to_itrf, geodetic_to_itrf, lvlh_to_gcrf
+from environment.vectors import cross
 from symbolic.quaternion import from_matrix, qconj, qmul
 
 __all__ = ["Target", "Nadir", "SunPointing", "Inertial", "GroundTarget"]
@@ -64,15 +65,15 @@ def triad(primary_b, secondary_b, primary, secondary) -> np.ndarray:
         If the two directions are parallel at some instant (the roll is undefined).
     """
     d1 = _unit(np.atleast_2d(primary))
-    c = np.cross(d1, np.atleast_2d(secondary))
+    c = cross(d1, np.atleast_2d(secondary))
     cn = np.linalg.norm(c, axis=-1)
     if np.any(cn < 1e-9 * np.linalg.norm(np.atleast_2d(secondary), axis=-1)):
         raise ValueError("triad: the primary and secondary directions are parallel; roll undefined")
     d2 = c / cn[:, None]
-    ref = np.stack([d1, d2, np.cross(d1, d2)], axis=-1)  # columns in GCRF
+    ref = np.stack([d1, d2, cross(d1, d2)], axis=-1)  # columns in GCRF
     b1 = _unit(primary_b)
-    b2 = _unit(np.cross(b1, secondary_b))
-    body = np.stack([b1, b2, np.cross(b1, b2)], axis=-1)
+    b2 = _unit(cross(b1, secondary_b))
+    body = np.stack([b1, b2, cross(b1, b2)], axis=-1)
     return np.asarray(from_matrix(ref @ body.T), dtype=float)
 
 
@@ -146,7 +147,7 @@ class Nadir(Target):
     def _reference(self, t, r, v, sun):
         q = self.attitude(t, r, v)
         w = np.zeros((r.shape[0], 3))
-        w[:, 1] = -np.linalg.norm(np.cross(r, v), axis=-1) / np.sum(r * r, axis=-1)
+        w[:, 1] = -np.linalg.norm(cross(r, v), axis=-1) / np.sum(r * r, axis=-1)
         return q, w
 
 
@@ -179,13 +180,13 @@ class SunPointing(Target):
     def __init__(self, axis=(0.0, 0.0, 1.0), secondary_axis=(1.0, 0.0, 0.0)):
         self.axis = _unit_axis(axis, "axis")
         self.secondary_axis = _unit_axis(secondary_axis, "secondary_axis")
-        if np.linalg.norm(np.cross(self.axis, self.secondary_axis)) < 1e-6:
+        if np.linalg.norm(cross(self.axis, self.secondary_axis)) < 1e-6:
             raise ValueError("SunPointing: axis and secondary_axis are parallel")
 
     def attitude(self, t, r, v, sun):
         if sun is None:
             raise ValueError("SunPointing: the Sun direction is required")
-        return triad(self.axis, self.secondary_axis, sun, np.cross(r, v))
+        return triad(self.axis, self.secondary_axis, sun, cross(r, v))
 
 
 class GroundTarget(Target):
@@ -214,7 +215,7 @@ class GroundTarget(Target):
         self.r_itrf = np.asarray(geodetic_to_itrf(lat, lon, h), dtype=float).reshape(3)
         self.axis = _unit_axis(axis, "axis")
         self.secondary_axis = _unit_axis(secondary_axis, "secondary_axis")
-        if np.linalg.norm(np.cross(self.axis, self.secondary_axis)) < 1e-6:
+        if np.linalg.norm(cross(self.axis, self.secondary_axis)) < 1e-6:
             raise ValueError("GroundTarget: axis and secondary_axis are parallel")
         self.epoch = epoch
 

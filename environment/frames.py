@@ -36,6 +36,7 @@ from environment.constants import (
     WGS84_F,
 )
 from environment.time import _split, utc_to_tai_2
+from environment.vectors import cross
 
 __all__ = [
     "gcrf_to_itrf",
@@ -412,12 +413,12 @@ def lvlh_to_gcrf(r_gcrf, v_gcrf) -> np.ndarray:
     """
     r = as_vectors(r_gcrf, "r_gcrf")
     v = as_vectors(v_gcrf, "v_gcrf")
-    h = np.cross(r, v)
+    h = cross(r, v)
     rn = np.linalg.norm(r, axis=-1)
     hn = np.linalg.norm(h, axis=-1)
     if np.any(hn <= 1e-12 * np.maximum(rn, 1.0) * np.maximum(np.linalg.norm(v, axis=-1), 1.0)):
         raise ValueError("lvlh_to_gcrf: position and velocity are parallel (or zero); no orbit plane")
     z = -r / rn[..., None]
     y = -h / hn[..., None]
-    x = np.cross(y, z)
+    x = cross(y, z)
     return np.stack([x, y, z], axis=-1)

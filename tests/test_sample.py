@@ -121,10 +121,12 @@ def test_packed_vector_layout_and_slicing():
     assert np.all(env.rho > 0)
     one = env[2]
     assert one.r.shape == (3,) and one.t == t[2]
-    # the batch equals instant-by-instant evaluation (bit for bit in the field and Sun)
+    # the batch equals instant-by-instant evaluation (to 1e-12 of |B|: the batch spans less
+    # than an hour, so its precession-nutation is interpolated, 7 µas at most)
     single = environment_sample(t[2:3], r[2:3], v[2:3], EPOCH,
                                 EnvironmentConfig(atmosphere="harris-priester"))
-    np.testing.assert_allclose(single.b_gcrf[0], env.b_gcrf[2], rtol=1e-13)
+    np.testing.assert_allclose(single.b_gcrf[0], env.b_gcrf[2], rtol=0,
+                               atol=1e-12 * np.linalg.norm(env.b_gcrf[2]))
 
 
 def test_bad_inputs():

@@ -21,6 +21,7 @@ import numpy as np
 
 from environment._checks import as_vectors, check_finite, positive
 from environment.constants import MU_EARTH
+from environment.vectors import cross
 
 __all__ = [
     "KeplerianElements",
@@ -229,11 +230,11 @@ def cartesian_to_keplerian(r, v, mu: float = MU_EARTH) -> KeplerianElements:
     mu = positive(mu, "mu")
     rn = np.linalg.norm(r, axis=-1)
     vn2 = np.einsum("...i,...i->...", v, v)
-    h = np.cross(r, v)
+    h = cross(r, v)
     hn = np.linalg.norm(h, axis=-1)
     if np.any(hn <= 0.0):
         raise ValueError("cartesian_to_keplerian: rectilinear state (r parallel to v) has no elements")
-    e_vec = np.cross(v, h) / mu - r / rn[..., None]
+    e_vec = cross(v, h) / mu - r / rn[..., None]
     e = np.linalg.norm(e_vec, axis=-1)
     energy = 0.5 * vn2 - mu / rn
     if np.any(energy >= 0.0):
@@ -251,7 +252,7 @@ def cartesian_to_keplerian(r, v, mu: float = MU_EARTH) -> KeplerianElements:
     )
     # in-plane basis: n_hat and w_hat × n_hat
     w_hat = h / hn[..., None]
-    m_hat = np.cross(w_hat, n_hat)
+    m_hat = cross(w_hat, n_hat)
     argp = np.where(
         circular,
         0.0,
