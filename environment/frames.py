@@ -9,10 +9,12 @@ Without Earth-orientation data, UT1 = UTC and the pole is at the CIP (``dut1 = x
 that costs up to ~0.9 s of Earth rotation (≈ 400 m at the equator) and ~0.3" of polar
 motion (≈ 10 m at the surface). Supply IERS values for better.
 
-The precession-nutation part (CIP X, Y and the CIO locator s) changes slowly. For many
-instants it is evaluated with ERFA on a 3-hour grid and interpolated by a cubic spline;
-the interpolation error is below 1e-10 rad (sub-millimetre at LEO radii), checked in the
-tests against the direct ERFA product ``c2t06a``.
+The precession-nutation part (CIP X, Y and the CIO locator s) changes slowly. For up to
+64 instants, or any number within a few hours, it is interpolated linearly between hourly
+ERFA values kept in a cache (error ≤ 3.4e-11 rad); for many instants over a longer span it
+is evaluated on a 3-hour grid and interpolated by a cubic spline. Both errors are below
+1e-10 rad (sub-millimetre at LEO radii), checked in the tests against the direct ERFA
+product ``c2t06a``.
 
 References
 ----------
@@ -22,6 +24,8 @@ Vallado, Crawford, Hujsak & Kelso, "Revisiting Spacetrack Report #3", AIAA 2006-
 """
 
 from __future__ import annotations
+
+import functools
 
 import erfa
 import numpy as np
@@ -53,10 +57,14 @@ __all__ = [
 ]
 
 _GRID_STEP_DAYS = 0.125
-_DIRECT_LIMIT = 64
-_LINEAR_SPAN_DAYS = 1.0 / 24.0
-"""Instants within one hour: X, Y and s interpolated linearly between the span's ends
-(measured worst error 3.4e-11 rad = 7 µas over 1990-2040, tests/test_frames.py)."""
+_NODE_LIMIT = 64
+_NODE_DAYS = 1.0 / 24.0
+"""X, Y and s are interpolated linearly between cached hourly nodes (measured worst error
+3.4e-11 rad = 7 µas over 1990-2040, tests/test_frames.py) for batches of at most
+``_NODE_LIMIT`` instants or spanning at most ``_MAX_NODES`` hours; larger batches use the
+spline grid. Each instant's value depends on its time alone in the first case, so a batch
+equals its instants one by one."""
+_MAX_NODES = 4
 _ARCSEC = np.pi / (180.0 * 3600.0)
 
 
@@ -71,26 +79,39 @@ def _tt_ut1(jd_utc, dut1):
     return jd, tt, ut1
 
 
+@functools.lru_cache(maxsize=512)
+def _xys_node(k: int) -> np.ndarray:
+    """CIP X, Y and CIO locator s at TT = J2000 + k hours (IAU 2006/2000A, ERFA)."""
+    return np.array(erfa.xys06a(2451545.0, k * _NODE_DAYS))
+
+
 def _cip_xys(tt1, tt2):
-    """CIP X, Y and CIO locator s (IAU 2006/2000A) at TT instants: directly for a few,
-    linearly between the ends of a span of at most an hour, on a spline grid for many."""
+    """CIP X, Y and CIO locator s (IAU 2006/2000A) at TT instants: linearly between cached
+    hourly nodes for a few instants or a span of a few hours (a simulation's many small
+    batches then cost almost no series evaluations), on a spline grid for many."""
     tt1 = np.atleast_1d(tt1)
     tt2 = np.atleast_1d(tt2)
+    hours = ((tt1 - 2451545.0) + tt2) / _NODE_DAYS
+    k0 = np.floor(hours)
+    if hours.size <= _NODE_LIMIT or float(k0.max() - k0.min()) < _MAX_NODES:
+        need = np.unique(np.concatenate([k0.ravel(), k0.ravel() + 1.0]))
+        nodes = np.stack([_xys_node(int(k)) for k in need])
+        lo = nodes[np.searchsorted(need, k0)]
+        hi = nodes[np.searchsorted(need, k0 + 1.0)]
+        out = lo + (hours - k0)[..., None] * (hi - lo)
+        return out[..., 0], out[..., 1], out[..., 2]
     ref = tt1.flat[0]
     days = (tt1 - ref) + tt2
-    if days.size > 2:
-        lo, hi = float(days.min()), float(days.max())
-        if hi - lo <= _LINEAR_SPAN_DAYS:
-            ends = np.stack(erfa.xys06a(np.full(2, ref), np.array([lo, hi])), axis=-1)
-            w = ((days - lo) / (hi - lo) if hi > lo else np.zeros(days.shape))[..., None]
-            out = ends[0] + w * (ends[1] - ends[0])
-            return out[..., 0], out[..., 1], out[..., 2]
-    if days.size <= _DIRECT_LIMIT:
-        return erfa.xys06a(tt1, tt2)
     out = sample_or_interpolate(
         lambda d: np.stack(erfa.xys06a(np.full(d.shape, ref), d), axis=-1), days, _GRID_STEP_DAYS
     )
     return out[..., 0], out[..., 1], out[..., 2]
+
+
+@functools.lru_cache(maxsize=512)
+def _xys_node(k: int) -> np.ndarray:
+    """CIP X, Y and CIO locator s at TT = J2000 + k hours (IAU 2006/2000A, ERFA)."""
+    return np.array(erfa.xys06a(2451545.0, k * _NODE_DAYS))
 
 
 def _earth_rate(lod) -> np.ndarray:

@@ -182,11 +182,21 @@ def test_decay_error_names_the_time(method):
 
 
 def test_rotation_table_matches_direct_rotation():
-    """The interpolated GCRF→ITRF table equals frames.gcrf_to_itrf to 1e-11 (with EOP)."""
+    """The interpolated GCRF→ITRF table equals ERFA's direct IAU 2006/2000A product
+    (c2t06a, with EOP) to 1e-11 (measured 5e-13), and frames.gcrf_to_itrf to 1e-10."""
+    import erfa
+
+    from environment.time import _split
+
     table = EarthRotationTable(0.3, 0.1, 0.25)
     jd = 2460000.5 + np.random.default_rng(0).uniform(0.0, 3.0, 12)
-    err = max(np.max(np.abs(table.matrix(j) - gcrf_to_itrf(j, 0.3, 0.1, 0.25))) for j in jd)
+    u1, u2 = _split(jd)
+    t1, t2 = erfa.utctai(u1, u2)
+    arcsec = np.pi / 648000
+    direct = erfa.c2t06a(t1, t2 + 32.184 / 86400, u1, u2 + 0.3 / 86400, 0.1 * arcsec, 0.25 * arcsec)
+    err = max(np.max(np.abs(table.matrix(j) - direct[k])) for k, j in enumerate(jd))
     assert err < 1e-11
+    assert np.abs(table.matrix(jd) - gcrf_to_itrf(jd, 0.3, 0.1, 0.25)).max() < 1e-10
     np.testing.assert_allclose(table.matrix(jd), np.stack([table.matrix(j) for j in jd]), atol=1e-15)
 
 

@@ -56,14 +56,19 @@ def test_interpolated_matrices_equal_erfa_c2t06a():
     assert np.abs(eye - np.eye(3)).max() < 1e-14
 
 
-def test_short_spans_equal_erfa_c2t06a():
-    """A few instants within an hour (CIP X, Y, s linear between the span's ends) agree with
-    the direct ERFA product to 1e-10 rad (measured worst of the linear part: 3.4e-11 rad)
-    at random epochs 1990-2025, and one instant is evaluated directly."""
+def test_small_batches_equal_erfa_c2t06a():
+    """Small batches (CIP X, Y, s linear between cached hourly nodes) agree with the direct
+    ERFA product to 1e-10 rad (measured worst of the linear part: 3.4e-11 rad) at random
+    epochs 1990-2025: 21 instants within an hour, one instant, and 10 over 20 days; a batch
+    equals its instants one by one to rounding."""
     rng = np.random.default_rng(8)
     for jd0 in rng.uniform(2447892.5, 2460676.5, 20):
         jd = jd0 + np.sort(rng.uniform(0.0, 1.0 / 24.0, 21))
-        for instants in (jd, jd[:1]):
+        spread = jd0 + np.sort(rng.uniform(0.0, 20.0, 10))
+        batch = frames.gcrf_to_itrf(spread)
+        one_by_one = np.stack([frames.gcrf_to_itrf(x) for x in spread])
+        assert np.abs(batch - one_by_one).max() < 1e-15
+        for instants in (jd, jd[:1], spread):
             m = frames.gcrf_to_itrf(instants)
             u1, u2 = _split(instants)
             t1, t2 = erfa.utctai(u1, u2)
