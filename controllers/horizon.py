@@ -3,8 +3,8 @@
 A predictive controller needs the environment sample (:mod:`symbolic.environment_vector`)
 at each step of its horizon. :class:`OnboardEnvironment` predicts it the way flight software
 can: the orbit from the current on-board state ``r, v`` by two-body (Kepler) propagation
-(:class:`environment.orbit.KeplerPropagator`; over a 30 s horizon in LEO the J2 error is
-below 1 m, far below what the field or gravity gradient resolve), the geomagnetic field of
+(:class:`environment.orbit.KeplerPropagator`; over a 30 s horizon in LEO the neglected J2
+moves the orbit by ~10 m, negligible for the field and the gravity gradient), the geomagnetic field of
 an on-board IGRF along that orbit, the Sun direction held at its current value (it turns
 by 0.04° per horizon of 60 s), the illumination taken from the on-board eclipse flag, and
 zero density (the default MPC model has no drag torque).
@@ -13,8 +13,7 @@ References
 ----------
 .. [1] D. A. Vallado, *Fundamentals of Astrodynamics and Applications*, 4th ed., 2013,
    sec. 2.3 (Kepler's problem).
-.. [2] P. Alken et al., "International Geomagnetic Reference Field: the thirteenth
-   generation", *Earth, Planets and Space* 73, 2021, 49.
+.. [2] IAGA Working Group V-MOD (2024), IGRF-14 coefficients, doi:10.5281/zenodo.14012302.
 """
 
 from __future__ import annotations

@@ -505,7 +505,6 @@ class PointingMPC:
             if a.shape != shape:
                 raise ValueError(f"PointingMPC.solve: {name} expected shape {shape}, got {a.shape}")
         h_nom = np.zeros(m.n_wheels) if h_nominal is None else np.asarray(h_nominal, float)
-        # keep the reference on the hemisphere of the state (cost is sign-invariant anyway)
         p = np.concatenate([x0, env.ravel(), q_ref.ravel(), omega_ref.ravel(), h_nom])
         xs0 = x0 / self._sx
         t0 = time.perf_counter()

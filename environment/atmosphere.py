@@ -9,7 +9,7 @@ Three models share one call, ``model.density(r_gcrf, jd_utc) -> rho`` (kg/m³, s
   (§3.5.2): tabulated minimum (antapex) and maximum (apex) density profiles, exponential
   interpolation in height, and the diurnal bulge whose apex lags the Sun by 30° in right
   ascension at the Sun's declination. By default Montenbruck & Gill's table for mean solar
-  activity (100–1000 km); with ``f107=`` the GTDS tables for mean F10.7 = 65…275 sfu
+  activity (100–1000 km); with ``f107a=`` the GTDS tables for mean F10.7 = 65…275 sfu
   (110–2000 km), interpolated log-linearly in F10.7. Above the table it returns 0, as
   Montenbruck & Gill's code does; below it, it raises ValueError (their code returns 0
   there too, which would make a decaying orbit drag-free).
@@ -162,7 +162,6 @@ _HP_TABLE = np.array(
 )
 
 
-@functools.lru_cache(maxsize=1)
 @functools.cache
 def _gtds_tables() -> tuple[np.ndarray, np.ndarray]:
     """The GTDS Harris–Priester tables shipped as package data.
@@ -197,19 +196,19 @@ class HarrisPriester:
         Lag of the bulge apex behind the Sun in right ascension, degrees (30° standard).
     table : array_like, shape (M, 3), optional
         Rows (height km, ρ_min, ρ_max in g/km³ = 1e-12 kg/m³), heights increasing: a
-        user's own table. Default (and with neither ``table`` nor ``f107``): Montenbruck &
+        user's own table. Default (and with neither ``table`` nor ``f107a``): Montenbruck &
         Gill's table for mean solar activity (F10.7 ≈ 150), 100–1000 km.
-    f107 : float, optional
-        Mean (81-day) F10.7 solar flux, sfu, 65 ≤ f107 ≤ 275: use the GTDS tables for that
+    f107a : float, optional
+        Mean (81-day) F10.7 solar flux, sfu, 65 ≤ f107a ≤ 275: use the GTDS tables for that
         activity, 110–2000 km (see Notes). Not together with ``table``.
 
     Raises
     ------
     ValueError
-        For n ≤ 0, a non-finite lag, a malformed table, ``f107`` outside 65–275 sfu (or not
-        finite), or both ``table`` and ``f107``.
+        For n ≤ 0, a non-finite lag, a malformed table, ``f107a`` outside 65–275 sfu (or not
+        finite), or both ``table`` and ``f107a``.
     TypeError
-        If ``f107`` is not a number.
+        If ``f107a`` is not a number.
 
     Notes
     -----
@@ -233,7 +232,7 @@ class HarrisPriester:
     *Which table.* GTDS's F = 150 table equals Montenbruck & Gill's at all 44 common
     heights 120–800 km to the printed digits (tested); Montenbruck & Gill add a 100 km row
     and have different rows at 840–1000 km, so ``HarrisPriester()`` and
-    ``HarrisPriester(f107=150)`` differ only below 120 km and above 800 km.
+    ``HarrisPriester(f107a=150)`` differ only below 120 km and above 800 km.
 
     *Against NRLMSIS 2.1.* The tables vary with the flux about half as strongly as
     NRLMSIS 2.1: the globally averaged ratio ρ(F = 250)/ρ(F = 75) (F10.7 = F10.7a, Ap = 4,
@@ -257,7 +256,7 @@ class HarrisPriester:
     110–2000 km).
     """
 
-    def __init__(self, n: float = 2.0, lag_deg: float = 30.0, table=None, f107=None):
+    def __init__(self, n: float = 2.0, lag_deg: float = 30.0, table=None, f107a=None):
         n = float(n)
         if not (np.isfinite(n) and n > 0.0):
             raise ValueError(f"n={n!r}: the bulge exponent must be positive (2 to 6)")
@@ -265,11 +264,11 @@ class HarrisPriester:
         if not np.isfinite(float(lag_deg)):
             raise ValueError(f"lag_deg={lag_deg!r}: the bulge lag must be a finite angle in degrees")
         self.lag = np.radians(float(lag_deg))
-        if f107 is not None and table is not None:
-            raise ValueError("give either table= (a user table) or f107= (the GTDS tables), not both")
-        self.f107 = None if f107 is None else self._check_f107(f107)
-        if self.f107 is not None:
-            tab = self.gtds_table(self.f107)
+        if f107a is not None and table is not None:
+            raise ValueError("give either table= (a user table) or f107a= (the GTDS tables), not both")
+        self.f107a = None if f107a is None else self._check_f107a(f107a)
+        if self.f107a is not None:
+            tab = self.gtds_table(self.f107a)
         else:
             tab = _HP_TABLE if table is None else np.asarray(table, dtype=float)
         if tab.ndim != 2 or tab.shape[1] != 3 or tab.shape[0] < 2:
@@ -290,15 +289,15 @@ class HarrisPriester:
         self._scale = np.diff(self._h)[:, None] / np.log(self._rho[:-1] / self._rho[1:])
 
     @staticmethod
-    def _check_f107(f107) -> float:
+    def _check_f107a(f107a) -> float:
         try:
-            value = float(f107)
+            value = float(f107a)
         except (TypeError, ValueError):
-            raise TypeError(f"f107={f107!r}: expected a number (mean F10.7, sfu)") from None
+            raise TypeError(f"f107a={f107a!r}: expected a number (mean F10.7, sfu)") from None
         fluxes, _ = _gtds_tables()
         if not fluxes[0] <= value <= fluxes[-1]:  # also rejects NaN
             raise ValueError(
-                f"f107={f107!r}: the GTDS Harris-Priester tables cover mean F10.7 from "
+                f"f107a={f107a!r}: the GTDS Harris-Priester tables cover mean F10.7 from "
                 f"{fluxes[0]:g} to {fluxes[-1]:g} sfu"
             )
         return value
@@ -309,8 +308,8 @@ class HarrisPriester:
         return _gtds_tables()[0].copy()
 
     @staticmethod
-    def gtds_table(f107: float) -> np.ndarray:
-        """GTDS Harris–Priester table for mean F10.7 ``f107`` (sfu, 65–275).
+    def gtds_table(f107a: float) -> np.ndarray:
+        """GTDS Harris–Priester table for mean F10.7 ``f107a`` (sfu, 65–275).
 
         Returns
         -------
@@ -319,7 +318,7 @@ class HarrisPriester:
             ``table`` parameter: the tabulated level itself at 65, 75, 100, …, 275 sfu, else
             the log-linear blend of the two bracketing levels (class Notes).
         """
-        value = HarrisPriester._check_f107(f107)
+        value = HarrisPriester._check_f107a(f107a)
         fluxes, tables = _gtds_tables()
         i = min(int(np.searchsorted(fluxes, value, side="right")) - 1, fluxes.size - 2)
         w = (value - fluxes[i]) / (fluxes[i + 1] - fluxes[i])
@@ -376,7 +375,7 @@ class HarrisPriester:
         return np.where(h > self.ceiling, 0.0, rho)
 
     def __repr__(self) -> str:
-        flux = "" if self.f107 is None else f", f107={self.f107:g}"
+        flux = "" if self.f107a is None else f", f107a={self.f107a:g}"
         return f"HarrisPriester(n={self.n:g}, lag_deg={np.degrees(self.lag):g}{flux})"
 
 
@@ -525,7 +524,7 @@ def model(name: str, f107: float = 150.0, f107a: float = 150.0, ap: float = 4.0)
     if name == "exponential":
         return Exponential()
     if name == "harris-priester":
-        return HarrisPriester(f107=f107a)
+        return HarrisPriester(f107a=f107a)
     if name == "nrlmsis":
         return NRLMSIS(f107=f107, f107a=f107a, ap=ap)
     raise ValueError(f"atmosphere model {name!r}: expected one of {MODELS}")

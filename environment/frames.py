@@ -59,11 +59,11 @@ __all__ = [
 _GRID_STEP_DAYS = 0.125
 _NODE_LIMIT = 64
 _NODE_DAYS = 1.0 / 24.0
-"""X, Y and s are interpolated linearly between cached hourly nodes (measured worst error
-3.4e-11 rad = 7 µas over 1990-2040, tests/test_frames.py) for batches of at most
-``_NODE_LIMIT`` instants or spanning at most ``_MAX_NODES`` hours; larger batches use the
-spline grid. Each instant's value depends on its time alone in the first case, so a batch
-equals its instants one by one."""
+"""X, Y and s are interpolated linearly between cached hourly nodes for batches of at most
+``_NODE_LIMIT`` instants or spanning at most ``_MAX_NODES`` hours (measured worst error
+3.4e-11 rad = 7 µas over 1990-2040; tests/test_frames.py checks 1990-2025 against ERFA
+c2t06a); larger batches use the spline grid. Each instant's value depends on its time
+alone in the first case, so a batch equals its instants one by one."""
 _MAX_NODES = 4
 _ARCSEC = np.pi / (180.0 * 3600.0)
 
@@ -77,12 +77,6 @@ def _tt_ut1(jd_utc, dut1):
     tt = (a1, a2 + TT_MINUS_TAI / SECONDS_PER_DAY)
     ut1 = (u1, u2 + np.asarray(dut1, dtype=float) / SECONDS_PER_DAY)
     return jd, tt, ut1
-
-
-@functools.lru_cache(maxsize=512)
-def _xys_node(k: int) -> np.ndarray:
-    """CIP X, Y and CIO locator s at TT = J2000 + k hours (IAU 2006/2000A, ERFA)."""
-    return np.array(erfa.xys06a(2451545.0, k * _NODE_DAYS))
 
 
 def _cip_xys(tt1, tt2):

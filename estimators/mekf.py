@@ -351,17 +351,18 @@ class MEKF:
         return self._fused_updates[kind]
 
     def _sigma2(self, kind: str, sigma, m: int) -> np.ndarray:
-        """Measurement variances (m,) from ``sigma`` (scalar or (m,)), checked; cached per
-        value, since filters are usually called with the same sigma every step."""
-        key = (kind, sigma) if isinstance(sigma, float) else None
-        sig2 = self._sig2_cache.get(key) if key is not None else None
-        if sig2 is None:
-            sig2 = np.square(np.asarray(sigma, dtype=float)) * np.ones(m)
-            if sig2.shape != (m,) or not (sig2 > 0.0).all() or not np.isfinite(sig2).all():
-                raise ValueError(f"{kind} update: sigma={sigma!r} must be positive and finite "
-                                 f"(scalar or {m})")
-            if key is not None:
-                self._sig2_cache[key] = sig2
+        """Measurement variances (m,) from ``sigma`` (scalar or (m,)), checked; the last
+        scalar sigma of each kind is remembered, since filters are usually called with the
+        same one every step."""
+        last = self._sig2_cache.get(kind)
+        if last is not None and isinstance(sigma, float) and last[0] == sigma:
+            return last[1]
+        sig2 = np.square(np.asarray(sigma, dtype=float)) * np.ones(m)
+        if sig2.shape != (m,) or not (sig2 > 0.0).all() or not np.isfinite(sig2).all():
+            raise ValueError(f"{kind} update: sigma={sigma!r} must be positive and finite "
+                             f"(scalar or {m})")
+        if isinstance(sigma, float):
+            self._sig2_cache[kind] = (sigma, sig2)
         return sig2
 
     def _apply(self, kind: str, z, ref, sigma, m: int, gate: bool = True) -> UpdateResult:
@@ -386,7 +387,8 @@ class MEKF:
             mb = self.mag_bias + dx[6:9] if self.estimate_mag_bias else self.mag_bias
             p_min, p_sum = float(P.diagonal().min()), float(P.sum())
         if not (p_min > 0.0 and math.isfinite(p_sum)):
-            raise ValueError(f"MEKF covariance lost positive definiteness after a {kind} update")
+            raise ValueError(f"MEKF covariance after a {kind} update has a non-positive variance or a "
+                             f"non-finite entry (smallest variance {p_min:.3e})")
         self.q, self._second, self.P = q.copy(), beta.copy(), P.copy()
         if self.estimate_mag_bias:
             self.mag_bias = mb.copy()

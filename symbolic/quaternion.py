@@ -34,8 +34,6 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from environment.vectors import cross
-
 _CASADI_TYPES = (ca.SX, ca.MX, ca.DM)
 
 # Below these squared magnitudes the exp/log maps use their Taylor series (truncation
@@ -102,7 +100,7 @@ class _NumpyBackend:
     def dot(a, b):
         return np.sum(a * b, axis=-1)
 
-    cross = staticmethod(cross)
+    cross = staticmethod(np.cross)
     sqrt = staticmethod(np.sqrt)
     cos = staticmethod(np.cos)
     sin = staticmethod(np.sin)

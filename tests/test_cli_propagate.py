@@ -226,4 +226,14 @@ def test_drag_solar_activity_options(tle_file, tmp_path, capsys):
     assert moved["250"] > 2.0 * moved["150"] > 0.0
     assert main(["propagate", "--tle", str(tle_file), "--propagator", "dsst", "--forces", "zonal=2,drag",
                  "--f107a", "300", "--out", str(tmp_path / "x.csv")]) == 2
-    assert "f107=300" in capsys.readouterr().err
+    assert "f107a=300" in capsys.readouterr().err
+
+
+def test_force_options_refused_for_analytic_propagators(tle_file, tmp_path, capsys):
+    """Force-model options given with a propagator that has no force models are an error
+    naming them (not silently ignored)."""
+    assert main(["propagate", "--tle", str(tle_file), "--propagator", "sgp4", "--forces", "drag",
+                 "--f107", "-5", "--out", str(tmp_path / "x.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "--forces, --f107: force-model options apply to --propagator cowell or dsst, not sgp4" in err
+    assert not (tmp_path / "x.csv").exists()

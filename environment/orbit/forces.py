@@ -140,8 +140,9 @@ class Gravity(ForceModel):
     Notes
     -----
     The GCRF→ITRF rotation comes from an interpolated table
-    (:class:`environment.orbit._tables.EarthRotationTable`, error < 1e-12 rad against
-    :func:`environment.frames.gcrf_to_itrf`). The partials are the field's analytic gravity
+    (:class:`environment.orbit._tables.EarthRotationTable`, error < 1e-12 rad against ERFA's
+    direct product ``c2t06a``; ≤ 4e-11 rad from :func:`environment.frames.gcrf_to_itrf`).
+    The partials are the field's analytic gravity
     gradient; ∂a/∂v = 0.
     """
 

@@ -1,7 +1,9 @@
 """Propagate a NORAD two-line element set and write a GCRF ephemeris.
 
 ``leosim propagate --tle FILE [--sat N] --propagator NAME --span 6d --step 60s --out FILE
-[--format csv|oem] [--start ISO]``
+[--format csv|oem] [--start ISO]``, and for ``cowell`` and ``dsst`` the force models:
+``[--forces SPEC] [--area-to-mass A/m] [--cd CD] [--cr CR] [--f107 F] [--f107a F] [--ap AP]``
+(:mod:`environment.orbit.force_spec`; given with another propagator they are an error).
 
 CSV output has one header line,
 ``utc,t_s,x_gcrf_m,y_gcrf_m,z_gcrf_m,vx_gcrf_m_s,vy_gcrf_m_s,vz_gcrf_m_s``: the UTC instant
@@ -69,18 +71,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--format", default=None, choices=["csv", "oem"],
                         help="output format (default from the file suffix: .oem → oem, else csv)")
     parser.add_argument("--out", required=True, type=pathlib.Path, help="output file")
-    parser.add_argument("--forces", default="zonal=6",
+    parser.add_argument("--forces", default=None,
                         help="cowell/dsst force models, e.g. 'gravity=20x20,drag,srp,sun,moon' "
                              "(terms: gravity=DxO, zonal=N, point, drag[=exponential|harris-priester|"
                              "nrlmsis], srp, sun, moon; default zonal=6)")
-    parser.add_argument("--area-to-mass", type=float, default=0.01, help="A/m for drag and SRP, m^2/kg")
-    parser.add_argument("--cd", type=float, default=2.2, help="drag coefficient (default 2.2)")
-    parser.add_argument("--cr", type=float, default=1.5, help="radiation-pressure coefficient (default 1.5)")
-    parser.add_argument("--f107", type=float, default=150.0,
-                        help="daily F10.7 of the previous day for drag=nrlmsis, sfu (default 150)")
-    parser.add_argument("--f107a", type=float, default=150.0,
-                        help="81-day mean F10.7 for drag (harris-priester: 65-275), sfu (default 150)")
-    parser.add_argument("--ap", type=float, default=4.0, help="daily Ap for drag=nrlmsis (default 4)")
+    for name, (default, text) in _FORCE_NUMBERS.items():
+        parser.add_argument("--" + name.replace("_", "-"), type=float, default=None,
+                            help=f"{text} (default {default:g}); cowell/dsst only")
+
+
+_FORCE_NUMBERS: dict[str, tuple[float, str]] = {
+    "area_to_mass": (0.01, "A/m for drag and SRP, m^2/kg"),
+    "cd": (2.2, "drag coefficient"),
+    "cr": (1.5, "radiation-pressure coefficient"),
+    "f107": (150.0, "daily F10.7 of the previous day for drag=nrlmsis, sfu"),
+    "f107a": (150.0, "81-day mean F10.7 for drag (harris-priester: 65-275), sfu"),
+    "ap": (4.0, "daily Ap for drag=nrlmsis"),
+}
+"""The numeric force-model options: default and help text."""
+
+_FORCE_DEFAULTS = {"forces": "zonal=6", **{k: v[0] for k, v in _FORCE_NUMBERS.items()}}
+"""Every force-model option's default; given with another propagator they are an error."""
+
+
+def _force_options(args: argparse.Namespace) -> dict:
+    """The force-model options of ``args`` with their defaults filled in; a ValueError names
+    those given to a propagator that has no force models."""
+    given = [name for name in _FORCE_DEFAULTS if getattr(args, name) is not None]
+    if given and args.propagator not in ("cowell", "dsst"):
+        flags = ", ".join("--" + name.replace("_", "-") for name in given)
+        raise ValueError(f"{flags}: force-model options apply to --propagator cowell or dsst, "
+                         f"not {args.propagator}")
+    return {name: default if getattr(args, name) is None else getattr(args, name)
+            for name, default in _FORCE_DEFAULTS.items()}
 
 
 def select_tle(sets: list[TLE], sat: str | None) -> TLE:
@@ -173,13 +196,14 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--step {args.step!r} must be positive")
     tle = select_tle(TLE.from_file(args.tle), args.sat)
     options = {}
+    force = _force_options(args)
     if args.propagator in ("cowell", "dsst"):
-        spec = parse_force_spec(args.forces)
-        solar = {"f107": args.f107, "f107a": args.f107a, "ap": args.ap}
+        spec = parse_force_spec(force["forces"])
+        solar = {"f107": force["f107"], "f107a": force["f107a"], "ap": force["ap"]}
         if args.propagator == "cowell":
-            options = {"forces": spec.cowell_forces(args.cd, args.area_to_mass, args.cr, **solar)}
+            options = {"forces": spec.cowell_forces(force["cd"], force["area_to_mass"], force["cr"], **solar)}
         else:
-            options = spec.dsst_options(args.cd, args.area_to_mass, **solar)
+            options = spec.dsst_options(force["cd"], force["area_to_mass"], **solar)
     prop = propagator_from_tle(args.propagator, tle, **options)
     start = Epoch(args.start) if args.start else tle.epoch
     t0 = tle.epoch.seconds_until(start)

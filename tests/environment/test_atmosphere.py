@@ -202,7 +202,7 @@ def test_gtds_tables_printed_values_and_structure():
         tab = HarrisPriester.gtds_table(f)
         np.testing.assert_array_equal(tab[:, 0], grid)
         assert np.all(tab[:, 1] <= tab[:, 2]) and np.all(np.diff(tab[:, 1:], axis=0) < 0)
-    model = HarrisPriester(f107=100)
+    model = HarrisPriester(f107a=100)
     assert (model.floor, model.ceiling) == (110e3, 2000e3)
 
 
@@ -229,7 +229,7 @@ def test_gtds_density_at_apex_and_antapex(f107):
     rows = [row for row in GTDS_PRINTED if row[0] == f107]
     h = np.array([row[1] for row in rows]) * 1e3
     apex = _apex_de421(JD)
-    model = HarrisPriester(f107=f107)
+    model = HarrisPriester(f107a=f107)
     at_apex = _gcrf_at_height(np.tile(apex, (h.size, 1)), h, JD)
     at_anti = _gcrf_at_height(np.tile(-apex, (h.size, 1)), h, JD)
     np.testing.assert_allclose(model.density(at_apex, JD), [row[3] * 1e-9 for row in rows], rtol=1e-6)
@@ -257,14 +257,14 @@ def test_gtds_between_flux_levels():
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     h = np.exp(rng.uniform(np.log(110.5e3), np.log(1999e3), n))
     r = _gcrf_at_height(u, h, JD)
-    lo, hi = (HarrisPriester(f107=f).density(r, JD) for f in (175, 200))
-    rho = HarrisPriester(f107=190).density(r, JD)
+    lo, hi = (HarrisPriester(f107a=f).density(r, JD) for f in (175, 200))
+    rho = HarrisPriester(f107a=190).density(r, JD)
     assert np.all(rho >= np.minimum(lo, hi) * (1 - 1e-12))
     assert np.all(rho <= np.maximum(lo, hi) * (1 + 1e-12))
 
     above = h > 160e3
     fluxes = np.arange(65.0, 275.1, 5.0)
-    rho_f = np.array([HarrisPriester(f107=f).density(r[above], JD) for f in fluxes])
+    rho_f = np.array([HarrisPriester(f107a=f).density(r[above], JD) for f in fluxes])
     assert np.all(np.diff(rho_f, axis=0) > 0.0)
 
 
@@ -287,24 +287,24 @@ def test_log_linear_flux_interpolation_fits_the_tables():
 
 def test_gtds_bad_flux_and_limits():
     for bad in (64.9, 275.5, 0.0, float("nan"), float("inf")):
-        with pytest.raises(ValueError, match=rf"f107={bad!r}.*65 to 275 sfu"):
-            HarrisPriester(f107=bad)
-    with pytest.raises(TypeError, match="f107='high'"):
-        HarrisPriester(f107="high")
+        with pytest.raises(ValueError, match=rf"f107a={bad!r}.*65 to 275 sfu"):
+            HarrisPriester(f107a=bad)
+    with pytest.raises(TypeError, match="f107a='high'"):
+        HarrisPriester(f107a="high")
     with pytest.raises(ValueError, match="not both"):
-        HarrisPriester(f107=150, table=HarrisPriester.gtds_table(150))
-    model = HarrisPriester(f107=150)
+        HarrisPriester(f107a=150, table=HarrisPriester.gtds_table(150))
+    model = HarrisPriester(f107a=150)
     u = np.array([[1.0, 0.0, 0.0]])
     assert model.density(_gcrf_at_height(u, np.array([2000.5e3]), JD), JD)[0] == 0.0
     assert model.density(_gcrf_at_height(u, np.array([1999.5e3]), JD), JD)[0] > 0.0
     with pytest.raises(ValueError, match=r"109\.000 km .*110 km"):
         model.density(_gcrf_at_height(u, np.array([109.0e3]), JD), JD)
-    assert repr(model) == "HarrisPriester(n=2, lag_deg=30, f107=150)"
+    assert repr(model) == "HarrisPriester(n=2, lag_deg=30, f107a=150)"
 
 
 def test_environment_sample_harris_priester_uses_mean_flux():
     """The scenario path: atmosphere "harris-priester" evaluates the GTDS tables at the
-    configured mean flux f107a (equal to HarrisPriester(f107=...) bit for bit), more solar
+    configured mean flux f107a (equal to HarrisPriester(f107a=...) bit for bit), more solar
     flux giving more density at 500 km; a flux outside the tables is a ValueError naming it."""
     from environment.sample import EnvironmentConfig, environment_sample
     from environment.time import Epoch
@@ -319,7 +319,7 @@ def test_environment_sample_harris_priester_uses_mean_flux():
     rho = {f: environment_sample(t, r, v, epoch, EnvironmentConfig(atmosphere="harris-priester", albedo=False,
                                                                    f107a=f)).rho for f in (75.0, 250.0)}
     jd = epoch.jd_utc(t)
-    np.testing.assert_array_equal(rho[250.0], HarrisPriester(f107=250.0).density(r, jd))
+    np.testing.assert_array_equal(rho[250.0], HarrisPriester(f107a=250.0).density(r, jd))
     assert np.all(rho[250.0] > 3.0 * rho[75.0])
     with pytest.raises(ValueError, match="f107a: .*65-275 sfu, got 300.0"):
         EnvironmentConfig(atmosphere="harris-priester", f107a=300.0)
@@ -386,8 +386,8 @@ def test_nrlmsis_bad_inputs(monkeypatch):
 
 
 # ----------------------------------------------------------------- all models -----------
-MODELS = [Exponential(), HarrisPriester(n=2), HarrisPriester(n=6), HarrisPriester(f107=65),
-          HarrisPriester(n=6, f107=212.5)] + ([NRLMSIS()] if pymsis else [])
+MODELS = [Exponential(), HarrisPriester(n=2), HarrisPriester(n=6), HarrisPriester(f107a=65),
+          HarrisPriester(n=6, f107a=212.5)] + ([NRLMSIS()] if pymsis else [])
 
 
 @pytest.mark.parametrize("model", MODELS, ids=repr)
@@ -509,7 +509,7 @@ def test_gtds_solar_cycle_ratio_against_nrlmsis(jd):
     lon = rng.uniform(-np.pi, np.pi, n)
     for h_km in (400, 600):
         r = _gcrf_from_geodetic(lat, lon, np.full(n, h_km * 1e3), jd)
-        hp = HarrisPriester(f107=250).density(r, jd).mean() / HarrisPriester(f107=75).density(r, jd).mean()
+        hp = HarrisPriester(f107a=250).density(r, jd).mean() / HarrisPriester(f107a=75).density(r, jd).mean()
         msis = NRLMSIS(250, 250, 4).density(r, jd).mean() / NRLMSIS(75, 75, 4).density(r, jd).mean()
         assert hp > 5.0 and msis > 5.0
         assert 1 / 2.5 < hp / msis < 2.5

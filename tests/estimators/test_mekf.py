@@ -134,19 +134,10 @@ def test_gate_recovers_after_repeated_rejections():
     assert f.gate.rejected["mag"] == 5 and f.gate.forced["mag"] == 1
 
 
-def test_covariance_ok_detects_lost_positive_definiteness():
-    f = MEKF([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U))
-    assert f.covariance_ok()
-    f.propagate([0.0, 0.0, 0.01], 1.0)
-    assert f.covariance_ok()
-    f.P = f.P.copy()
-    f.P[0, 0] = -1e-9  # an indefinite matrix
-    assert not f.covariance_ok()
-    f.P = np.full((6, 6), np.nan)
-    assert not f.covariance_ok()
-
-
 def test_compiled_and_virtual_machine_filters_agree():
+    """The filter compiled to C and on CasADi's virtual machine agree over 30 steps of
+    magnetometer, sun-sensor and gyro data: attitude to 1e-12, covariance to 1e-9 relative
+    (the health check itself is tested with the UKF's, tests/estimators/test_ukf.py)."""
     rng = np.random.default_rng(6)
     d = truth_and_sensors(rng, n_steps=30)
     fa = MEKF(d["q"][0], GyroNoise(SIG_V, SIG_U), css_normals=CUBE, compiled=True)
