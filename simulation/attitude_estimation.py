@@ -6,7 +6,8 @@ sensor configuration for the noise model, starts the filter with Davenport's q-m
 the magnetometer and the coarse-sun-sensor Sun vector at the first sunlit step (or from a
 given attitude), then at every step propagates with the gyro and applies, in turn, the
 magnetometer, coarse-sun-sensor, fine-sun-sensor and star-tracker updates that have a new
-valid sample. In eclipse (the on-board model's flag) no Sun update is made.
+valid sample (the UKF has no fine-sun-sensor update). In eclipse (the on-board model's flag)
+no Sun update is made.
 
 The on-board references are those of :class:`simulation.flight_software.Reference`: the
 on-board IGRF field and the Sun direction. Coarse-sun-sensor outputs are normalised by their
@@ -25,6 +26,7 @@ sensor measurements", PhD thesis, Aalborg University, 2005.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -180,6 +182,14 @@ class AttitudeEstimator:
 
                 self._albedo = Albedo("toms", 5.0)
         self.fss = sensors.fine_sun_sensor
+        self._fss_frame = None
+        if self.fss is not None:
+            if self.kind == "ukf":
+                warnings.warn("AttitudeEstimator: the UKF has no fine-sun-sensor update; the fine sun "
+                              "sensor is not used (filter='mekf' uses it)", RuntimeWarning, stacklevel=2)
+            else:
+                self._fss_frame = _sensor_frame(self.fss.boresight, self.fss.x_axis)  # body -> sensor
+                self._fss_sigma = max(float(self.fss.noise), 1e-6)  # rad per angle; > 0 for ideal sensors
         self.star = sensors.star_tracker
         if self.star is not None:  # the tracker's noise (across, across, about the boresight) in body axes
             sig = np.array([self.star.noise_cross, self.star.noise_cross, self.star.noise_about])
@@ -229,7 +239,7 @@ class AttitudeEstimator:
         if self.gyroless:
             self.filter = DynamicsMEKF(q0, self.bias0, self.model, self.torque_noise, P0=P0,
                                        gate_probability=self.gate_probability,
-                                       css_normals=self.css_normals)
+                                       css_normals=self.css_normals, fss_sensor_from_body=self._fss_frame)
             self.started_at = float(t)
             return True
         cls = FILTERS[self.kind]
@@ -237,6 +247,7 @@ class AttitudeEstimator:
                       css_normals=self.css_normals)
         if self.kind == "mekf":
             kwargs["estimate_mag_bias"] = self.estimate_mag_bias
+            kwargs["fss_sensor_from_body"] = self._fss_frame
             if self.estimate_mag_bias:
                 kwargs["P0"] = np.diag([self.sig0**2] * 3 + [self.bsig0**2] * 3 + [(1e-6) ** 2] * 3)
         self.filter = cls(q0, self.gyro_noise, **kwargs)
@@ -273,6 +284,9 @@ class AttitudeEstimator:
                     alb = self._albedo.irradiance(ref.r_gcrf, self._sun_gcrf(t), self.context.epoch.jd_utc(t),
                                                   normals_gcrf)[0] / SOLAR_FLUX_1AU
                 f.update_css(z, ref.sun_gcrf, self.css_sigma, albedo=alb)
+            if self._fss_frame is not None and self._fresh(meas.fine_sun_sensor, t):
+                angles = np.asarray(meas.fine_sun_sensor.value, float)
+                f.update_fine_sun(angles, ref.sun_gcrf, self._fss_sigma)
         if ref is not None and self.star is not None and self._fresh(meas.star_tracker, t):
             # the first attitude after an outage is not gated: the drifted prior is the outlier
             reacquired = self._last_star is None or t - self._last_star > 1.5 * self._star_period

@@ -159,3 +159,25 @@ def test_gyroless_mekf_in_the_loop():
     ok = np.isfinite(res.q_est[:, 0])
     rate_err = np.degrees(np.linalg.norm(res.omega_est[ok] - res.omega[ok], axis=1))
     assert np.sqrt(np.mean(rate_err[late] ** 2)) < 0.1  # deg/s, from 0.8 deg/s
+
+
+def test_fine_sun_sensor_sharpens_the_mekf():
+    """A fine sun sensor on +z (0.02° noise, ±60°) is used by the MEKF: while it sees the Sun
+    the attitude error RMS is below half of the same run without it (measured 0.29° against
+    0.82°; the rotation about the Sun line still comes from the magnetometer). The UKF, which
+    has no such update, says so with a RuntimeWarning."""
+    from simulation.sensors import FineSunSensorConfig
+
+    scn = Scenario.default().replace(omega0=np.radians([0.5, -0.3, 0.2]))
+    fss = FineSunSensorConfig(rate=1.0, fov=np.radians(60.0), noise=np.radians(0.02))
+    sensors = dataclasses.replace(scn.spacecraft.sensors, fine_sun_sensor=fss)
+    with_fss = scn.replace(spacecraft=dataclasses.replace(scn.spacecraft, sensors=sensors))
+    t, err_fss, _, _, res = _run(AttitudeEstimator("mekf"), 1800.0, with_fss)
+    _, err_css, _, _, _ = _run(AttitudeEstimator("mekf"), 1800.0, scn)
+    sees = res.fine_sun_sensor_valid[np.isfinite(res.q_est[:, 0])].astype(bool) & (t > t[0] + 60.0)
+    assert sees.mean() > 0.2
+    rms = {name: np.sqrt(np.mean(e[sees] ** 2)) for name, e in (("fss", err_fss), ("css", err_css))}
+    assert rms["fss"] < 0.5 * rms["css"]
+    ukf = ModularFlightSoftware([Mode("est", _Off(), AttitudeEstimator("ukf"))])
+    with pytest.warns(RuntimeWarning, match="UKF has no fine-sun-sensor update"):
+        run(with_fss.replace(duration=5.0), progress=False, flight_software=ukf)
