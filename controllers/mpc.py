@@ -19,8 +19,9 @@ as structured QP solvers need; Diehl et al. [2]_).
 
 Solvers (``solver=``):
 
-- ``"auto"``: ``"rti-qp"`` compiled (``jit=True``) where a C compiler and CasADi's hpipm
-  headers are found, else ``"rti"`` with a RuntimeWarning (the default scenario's choice).
+- ``"auto"``: ``"rti-qp"`` compiled (``jit=True`` whatever ``jit`` says) where a C compiler
+  and CasADi's hpipm headers are found, else ``"rti"`` (with the given ``jit``) and a
+  RuntimeWarning (the default scenario's choice).
 - ``"ipopt"``: the reference, IPOPT with the exact Hessian, solved to convergence.
 - ``"sqp"``: CasADi ``sqpmethod`` with the Gauss-Newton Hessian and a structured QP solver
   (``qp_solver``: ``"hpipm"`` (default, Riccati interior point for OCP structure),

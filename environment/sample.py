@@ -19,6 +19,8 @@ References
 from __future__ import annotations
 
 import functools
+import math
+import numbers
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -69,7 +71,8 @@ class EnvironmentConfig:
     ap: float = 4.0
 
     def __post_init__(self):
-        if not (isinstance(self.igrf_degree, int) and 1 <= self.igrf_degree <= 13):
+        if (isinstance(self.igrf_degree, bool) or not isinstance(self.igrf_degree, int)
+                or not 1 <= self.igrf_degree <= 13):
             raise ValueError(f"igrf_degree: expected an integer 1..13, got {self.igrf_degree!r}")
         if self.atmosphere not in ATMOSPHERES:
             raise ValueError(f"atmosphere: expected one of {ATMOSPHERES}, got {self.atmosphere!r}")
@@ -81,6 +84,11 @@ class EnvironmentConfig:
                 raise ValueError(f"albedo_reflectivity: expected 'toms', 'ceres' or a number, got {refl!r}")
         elif not 0.0 <= float(refl) <= 1.0:
             raise ValueError(f"albedo_reflectivity: a uniform value must be in [0, 1], got {refl!r}")
+        for name in ("f107", "f107a", "ap"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, numbers.Real) and math.isfinite(value)
+                                               and value >= 0.0):
+                raise ValueError(f"{name}: expected a finite non-negative number, got {value!r}")
         if self.atmosphere == "harris-priester":
             from environment.atmosphere import HarrisPriester
 
@@ -144,8 +152,13 @@ class EnvironmentSample:
         (error ≈ ω² Δt²/8 relative, 1.5e-7 for Δt = 1 s at LEO orbital rate). Julian dates
         are recomputed exactly from ``epoch``.
         """
-        t_new = np.asarray(t_new, dtype=float)
+        t_new = np.atleast_1d(np.asarray(t_new, dtype=float))
         t = self.t
+        if t.size < 2 or not np.all(np.diff(t) > 0.0):
+            raise ValueError(f"interpolate: needs at least two sample times, strictly increasing; "
+                             f"got {t.size} (t = {t[:4].tolist()}...)")
+        if t_new.ndim != 1 or not np.all(np.isfinite(t_new)):
+            raise ValueError(f"interpolate: t_new must be a 1-D array of finite times, got {t_new!r}")
         if t_new.size and (t_new.min() < t[0] - 1e-9 or t_new.max() > t[-1] + 1e-9):
             raise ValueError(f"interpolate: times {t_new.min()}..{t_new.max()} outside {t[0]}..{t[-1]}")
         i = np.clip(np.searchsorted(t, t_new, side="right") - 1, 0, len(t) - 2)

@@ -52,8 +52,9 @@ class Dispersion:
     rate_deg_s : float
         Initial body rate, added per axis, deg/s.
     inertia_fraction : float
-        Principal moments scaled by (1 + N(0, σ²)) each (the products of inertia too, by
-        the same congruence), -.
+        Principal moments scaled by exp(N(0, σ²)) each (≈ 1 + N(0, σ²) for small σ, and
+        always positive; the products of inertia too, by the same congruence), -. A draw
+        that breaks the triangle inequality of the moments is an error naming the run.
     """
 
     attitude_deg: float = 0.0
@@ -80,10 +81,16 @@ def dispersed_scenario(scenario: Scenario, k: int, dispersion: Dispersion | None
     rot = Rotation.from_rotvec(np.radians(dispersion.attitude_deg) * rng.normal(size=3))
     q0 = (Rotation.from_quat(scn.q0, scalar_first=True) * rot).as_quat(scalar_first=True)
     omega0 = np.asarray(scn.omega0, dtype=float) + np.radians(dispersion.rate_deg_s) * rng.normal(size=3)
-    scale = 1.0 + dispersion.inertia_fraction * rng.normal(size=3)
+    scale = np.exp(dispersion.inertia_fraction * rng.normal(size=3))
     d = np.diag(np.sqrt(scale))
     inertia = d @ np.asarray(scn.spacecraft.inertia, dtype=float) @ d
     spacecraft = replace(scn.spacecraft, inertia=inertia)
+    try:
+        spacecraft.to_spacecraft()  # checks the inertia is physical
+    except ValueError as exc:
+        raise ValueError(f"Monte Carlo run {k}: the inertia dispersion (scales {scale.round(3).tolist()}, "
+                         f"inertia_fraction={dispersion.inertia_fraction}) gives a non-physical "
+                         f"inertia: {exc}") from None
     return scn.replace(q0=q0, omega0=omega0, spacecraft=spacecraft)
 
 

@@ -10,6 +10,7 @@ SI once, here. An unknown key, a missing required key or an impossible value rai
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
@@ -192,9 +193,19 @@ class Scenario:
     acquisition_time: float = 0.0
 
     def __post_init__(self):
+        for name in ("duration", "dt", "env_step", "albedo_step", "fsw_period", "log_period"):
+            value = getattr(self, name)
+            if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
+                raise ValueError(f"Scenario.{name}={value!r}: must be a positive number of seconds")
         bad = step_nesting_error(self.dt, self.env_step, self.fsw_period, self.log_period)
         if bad is not None:
             raise ValueError(f"scenario time steps: {bad[0]}: {bad[1]}")
+        q0 = np.asarray(self.q0, dtype=float)
+        if q0.shape != (4,) or not np.all(np.isfinite(q0)) or abs(np.linalg.norm(q0) - 1.0) > 1e-6:
+            raise ValueError(f"Scenario.q0={self.q0!r}: must be a unit quaternion (4,), scalar first")
+        omega0 = np.asarray(self.omega0, dtype=float)
+        if omega0.shape != (3,) or not np.all(np.isfinite(omega0)):
+            raise ValueError(f"Scenario.omega0={self.omega0!r}: must be 3 finite rates, rad/s")
 
     @property
     def substeps(self) -> int:
@@ -341,6 +352,14 @@ def _orbit(t: Table) -> OrbitSpec:
     }
     el.finish()
     prop = t.string("propagator", default="kepler")
+    from environment.orbit import StatePropagator, get_propagator
+
+    try:
+        cls = get_propagator(prop)
+    except ValueError as exc:
+        raise t.error("propagator", str(exc)) from None
+    if not issubclass(cls, StatePropagator):  # SGP/SGP4 start from NORAD mean elements
+        raise t.error("propagator", f"{prop!r} needs a TLE, not [orbit.elements]")
     t.finish()
     return OrbitSpec(prop, elements=elements)
 

@@ -197,3 +197,26 @@ def test_interpolated_illumination_through_penumbra():
     assert penumbra.sum() > 200 and exact.nu.min() == 0.0  # both crossings and some umbra
     fine = coarse.interpolate(tf, EPOCH)
     assert np.abs(fine.nu - exact.nu).max() < 2e-3
+
+
+def test_interpolate_and_config_refuse_bad_input():
+    """interpolate needs two or more increasing sample times and finite 1-D targets inside
+    them (a scalar target is one instant); the config refuses a boolean IGRF degree and
+    non-finite or negative solar activity, naming the field."""
+    t, r, v = trajectory(5, 1.0)
+    cfg = EnvironmentConfig(atmosphere="none", albedo=False)
+    env = environment_sample(t, r, v, EPOCH, cfg)
+    assert len(env.interpolate(2.5, EPOCH)) == 1
+    with pytest.raises(ValueError, match="at least two sample times"):
+        env[:1].interpolate([0.0], EPOCH)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        env[np.array([0, 2, 1, 3])].interpolate([0.5], EPOCH)
+    with pytest.raises(ValueError, match="outside"):
+        env.interpolate([5.0], EPOCH)
+    with pytest.raises(ValueError, match="finite times"):
+        env.interpolate([np.nan], EPOCH)
+    with pytest.raises(ValueError, match="igrf_degree"):
+        EnvironmentConfig(igrf_degree=True)
+    for name, bad in (("f107", np.nan), ("f107a", -1.0), ("ap", np.inf)):
+        with pytest.raises(ValueError, match=f"{name}: expected a finite non-negative number"):
+            EnvironmentConfig(atmosphere="nrlmsis", **{name: bad})

@@ -131,6 +131,13 @@ def test_elements_orbit_with_each_state_propagator(tmp_path):
         assert np.linalg.norm(r0[prop] - r0["kepler"]) < 100.0, prop
 
 
+def test_elements_with_a_tle_propagator_refused_at_load(tmp_path):
+    """[orbit.elements] with sgp4 is refused when the file is read, naming the key and file."""
+    text = WITH_ELEMENTS.replace("[orbit]\n", '[orbit]\npropagator = "sgp4"\n', 1)
+    with pytest.raises(ScenarioError, match=r"orbit\.propagator: 'sgp4' needs a TLE.*\(in foo.toml\)"):
+        Scenario.from_toml(write(tmp_path, text))
+
+
 def test_harris_priester_flux_outside_its_tables(tmp_path):
     """A mean flux outside the GTDS tables (65-275 sfu) is an error naming the key."""
     text = MINIMAL.replace('atmosphere = "exponential"', 'atmosphere = "harris-priester"\nf107a = 300')
@@ -139,10 +146,17 @@ def test_harris_priester_flux_outside_its_tables(tmp_path):
 
 
 def test_programmatic_scenario_checks_its_steps():
-    """Scenario.replace re-checks the nesting of the time steps (ValueError naming the step)."""
+    """Scenario.replace re-checks the nesting of the time steps, the durations, the initial
+    attitude and rate (ValueError naming the field)."""
     s = Scenario.default()
     with pytest.raises(ValueError, match="environment_step: its period 0.15 s"):
         s.replace(env_step=0.15)
+    for change, message in (({"duration": -5.0}, "Scenario.duration=-5.0"),
+                            ({"dt": float("nan")}, "Scenario.dt=nan"),
+                            ({"q0": np.zeros(4)}, "Scenario.q0=.*unit quaternion"),
+                            ({"omega0": np.array([np.nan, 0.0, 0.0])}, "Scenario.omega0=.*finite")):
+        with pytest.raises(ValueError, match=message):
+            s.replace(**change)
     assert s.replace(env_step=2.0, fsw_period=0.5, log_period=0.5).env_every == 20
 
 

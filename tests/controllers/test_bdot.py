@@ -89,14 +89,16 @@ def test_saturation_keeps_direction():
 
 
 def test_saturation_edge_cases():
-    """A scalar limit applies to every axis; a request on an axis without authority, or a
-    non-finite request, switches the coils off instead of returning NaN or infinity."""
+    """A scalar limit applies to every axis; a request on an axis without authority switches
+    the coils off (the only dipole along it within the limits); a non-finite or malformed
+    request is an error, not a silent "off"."""
     np.testing.assert_allclose(scale_dipole([0.3, -0.1, 0.0], 0.1), [0.1, -0.1 / 3, 0.0], rtol=1e-15)
     lim = np.array([0.1, 0.0, 0.2])
     np.testing.assert_array_equal(scale_dipole([0.05, 0.0, 0.1], lim), [0.05, 0.0, 0.1])
     np.testing.assert_array_equal(scale_dipole([0.05, 1e-9, 0.1], lim), np.zeros(3))
-    np.testing.assert_array_equal(scale_dipole([np.nan, 0.0, 0.1], lim), np.zeros(3))
-    np.testing.assert_array_equal(scale_dipole([np.inf, 0.0, 0.1], 0.1), np.zeros(3))
+    for bad in ([np.nan, 0.0, 0.1], [np.inf, 0.0, 0.1], [0.1, 0.2], np.zeros((2, 3))):
+        with pytest.raises(ValueError, match="the dipole must be 3 finite numbers"):
+            scale_dipole(bad, 0.1)
 
 
 def test_time_sharing_duty_and_coupling_removal():

@@ -229,3 +229,17 @@ def test_bad_arguments():
     mpc = PointingMPC(Nadir(), horizon=N, model=model)
     with pytest.raises(ValueError, match="env"):
         mpc.solve(x0, env[:-1], q_ref, w_ref)
+
+
+def test_auto_solver_choice(monkeypatch):
+    """solver="auto" is the compiled rti-qp where the hpipm shim builds, and "rti" with a
+    RuntimeWarning naming the reason where it does not."""
+    import controllers._hpipm as hpipm
+
+    if hpipm.available()[0]:
+        mpc = PointingMPC(Nadir(), solver="auto", jit=False)
+        assert (mpc.solver, mpc.jit) == ("rti-qp", True)
+    monkeypatch.setattr(hpipm, "available", lambda: (False, "no C compiler found"))
+    with pytest.warns(RuntimeWarning, match=r"falls back to 'rti' \(no C compiler found\)"):
+        mpc = PointingMPC(Nadir(), solver="auto")
+    assert (mpc.solver, mpc.jit) == ("rti", False)

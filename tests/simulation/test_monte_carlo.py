@@ -30,6 +30,23 @@ def test_dispersions_are_seeded_and_applied(short):
         Dispersion(rate_deg_s=-1.0)
 
 
+def test_large_inertia_dispersion_stays_positive_or_names_the_run(short):
+    """At the largest allowed spread (0.29) every moment stays positive (log-normal scale),
+    and a draw that breaks the triangle inequality (8 % of the draws here) is an error naming
+    the run."""
+    d = Dispersion(inertia_fraction=0.29)
+    bad = []
+    for k in range(400):
+        try:
+            moments = np.linalg.eigvalsh(dispersed_scenario(short, k, d).spacecraft.inertia)
+        except ValueError as exc:
+            assert f"Monte Carlo run {k}: the inertia dispersion" in str(exc)
+            bad.append(k)
+            continue
+        assert np.all(moments > 0) and moments[2] <= moments[0] + moments[1]
+    assert 0 < len(bad) < 60  # measured 32 of 400 at this spread for the near-equal 1U moments
+
+
 def test_serial_and_process_pool_give_the_same_campaign(short, tmp_path):
     d = Dispersion(rate_deg_s=2.0)
     serial = monte_carlo(short, 3, d, out=tmp_path / "a")
