@@ -634,16 +634,20 @@ class PointingMPC:
         return np.array([s.time for s in self.stats if s.fallback != "off"])
 
     def summary(self) -> dict:
-        """``{"solver", "solves", "failures", "fallback_count", "solve_time_median_s",
-        "solve_time_p99_s", "solve_time_max_s", "iterations_mean"}`` for summary.json."""
+        """``{"solver", "solves", "failures", "steps_without_knowledge", "fallback_count",
+        "solve_time_median_s", "solve_time_p99_s", "solve_time_max_s", "iterations_mean"}``
+        for summary.json; steps without an estimate (no solve attempted) are counted apart
+        from the solves and their failures."""
         tm = self.solve_times()
-        its = np.array([s.iterations for s in self.stats], float)
+        solved = [s for s in self.stats if s.fallback != "off"]
+        its = np.array([s.iterations for s in solved], float)
 
         def q(f):
             return float(f(tm)) if tm.size else None
 
         return {"solver": self.solver if self.solver == "ipopt" else f"{self.solver}/{self.qp_solver}",
-                "solves": len(self.stats), "failures": sum(not s.success for s in self.stats),
+                "solves": len(solved), "failures": sum(not s.success for s in solved),
+                "steps_without_knowledge": len(self.stats) - len(solved),
                 "fallback_count": self.fallback_count, "solve_time_median_s": q(np.median),
                 "solve_time_p99_s": q(lambda a: np.percentile(a, 99)), "solve_time_max_s": q(np.max),
                 "iterations_mean": float(its.mean()) if its.size else None}

@@ -86,6 +86,7 @@ def summarize(data: dict, meta: dict) -> dict:
         "max_wheel_speed_rpm": (float(np.max(np.abs(wheel)) * 60 / (2 * math.pi))
                                 if wheel is not None and wheel.size else 0.0),
         "max_dipole_Am2": float(np.max(np.linalg.norm(data["dipole"], axis=1))) if len(t) else 0.0,
+        "max_dipole_axis_Am2": float(np.max(np.abs(data["dipole"]))) if len(t) else 0.0,
         "final_mode": meta.get("final_mode", ""),
         "flight_software": meta.get("flight_software"),
         "compiled": meta.get("compiled", False),

@@ -13,7 +13,7 @@ from simulation.results import Results
 SUMMARY_KEYS = {
     "wall_time_s", "sim_duration_s", "steps", "realtime_factor", "detumble_time_s",
     "pointing_error_deg", "estimation_error_deg", "final_rate_deg_s", "max_wheel_speed_rpm",
-    "max_dipole_Am2",
+    "max_dipole_Am2", "max_dipole_axis_Am2",
 }
 
 

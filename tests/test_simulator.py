@@ -114,6 +114,8 @@ def test_bdot_reduces_rate():
     assert rate[0] == pytest.approx(math.sqrt(3) * 10.0, rel=1e-9)
     assert rate[-1] < 0.7 * rate[0]
     assert res.summary["max_dipole_Am2"] <= math.sqrt(3) * 0.1 + 1e-12
+    assert 0.0 < res.summary["max_dipole_axis_Am2"] <= 0.1 + 1e-12  # the per-coil limit
+    assert res.summary["max_dipole_axis_Am2"] == pytest.approx(np.abs(res.dipole).max(), rel=1e-15)
 
 
 class BadFSW(FlightSoftware):

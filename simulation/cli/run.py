@@ -40,8 +40,9 @@ def print_summary(summary: dict, out: str, file=None) -> None:
           f"final rate {s['final_rate_deg_s']:.3f} deg/s", file=file)
     print(f"pointing error    rms {_fmt(pe['rms'], ' deg')}, p95 {_fmt(pe['p95'], ' deg')}", file=file)
     print(f"estimation error  rms {_fmt(ee['rms'], ' deg')}, max {_fmt(ee['max'], ' deg')}", file=file)
-    print(f"actuators         max dipole {s['max_dipole_Am2']:.4f} A m^2, "
-          f"max wheel speed {s['max_wheel_speed_rpm']:.1f} rpm", file=file)
+    print(f"actuators         max |dipole| {s['max_dipole_Am2']:.4f} A m^2 "
+          f"(per coil {s['max_dipole_axis_Am2']:.4f}), max wheel speed {s['max_wheel_speed_rpm']:.1f} rpm",
+          file=file)
     print(f"results in        {out}", file=file)
 
 

@@ -174,6 +174,22 @@ def test_forced_failure_falls_back(solver):
     assert rms(pointing_error_deg(res)[100:]) < 0.5
 
 
+def test_steps_without_knowledge_are_not_counted_as_solves():
+    """Before the estimate exists no solve is attempted: those steps are counted apart
+    (``steps_without_knowledge``) and as fallbacks, not as solves or failures."""
+
+    class Late(DirectKnowledge):
+        def update(self, t, measurements):
+            return None if t < 10.0 else super().update(t, measurements)
+
+    mpc = PointingMPC(Nadir(), horizon=N, solver="rti-qp")
+    s = nadir_case(40.0)
+    res = run(s, progress=False, flight_software=ModularFlightSoftware([Mode("point", mpc, Late())]))
+    summ = mpc.summary()
+    assert summ["steps_without_knowledge"] == 10 and summ["solves"] == len(res.t) - 10
+    assert summ["failures"] == 0 and summ["fallback_count"] == 10
+
+
 @pytest.mark.parametrize("solver", ["rti", "rti-qp"])
 def test_closed_loop_nadir_rti(solver):
     mpc = PointingMPC(Nadir(), horizon=N, solver=solver)
