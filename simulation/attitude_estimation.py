@@ -37,7 +37,7 @@ from estimators.dynamics_mekf import DynamicsMEKF
 from estimators.mekf import MEKF, GyroNoise
 from estimators.ukf import UKF
 from simulation.flight_software import Estimate, Measurements
-from simulation.sensors import _sensor_frame
+from simulation.sensors import sensor_frame
 from symbolic.environment_vector import pack_env
 from symbolic.quaternion import rotate
 
@@ -188,12 +188,12 @@ class AttitudeEstimator:
                 warnings.warn("AttitudeEstimator: the UKF has no fine-sun-sensor update; the fine sun "
                               "sensor is not used (filter='mekf' uses it)", RuntimeWarning, stacklevel=2)
             else:
-                self._fss_frame = _sensor_frame(self.fss.boresight, self.fss.x_axis)  # body -> sensor
+                self._fss_frame = sensor_frame(self.fss.boresight, self.fss.x_axis)  # body -> sensor
                 self._fss_sigma = max(float(self.fss.noise), 1e-6)  # rad per angle; > 0 for ideal sensors
         self.star = sensors.star_tracker
         if self.star is not None:  # the tracker's noise (across, across, about the boresight) in body axes
             sig = np.array([self.star.noise_cross, self.star.noise_cross, self.star.noise_about])
-            frame = _sensor_frame(self.star.boresight, self.star.x_axis)
+            frame = sensor_frame(self.star.boresight, self.star.x_axis)
             self._star_sigma = np.sqrt(np.diag(frame.T @ np.diag(sig**2) @ frame))
         self._last_star = None
         self._star_period = 1.0 / self.star.rate if self.star is not None else math.inf

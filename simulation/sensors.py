@@ -30,6 +30,7 @@ References
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -129,9 +130,24 @@ def _lead(x: np.ndarray) -> int | None:
     return None if x.ndim == 1 else x.shape[0]
 
 
-def _check_rate(rate: float, name: str) -> None:
-    if not (rate > 0 and math.isfinite(rate)):
-        raise ValueError(f"{name}.rate: must be a positive number of Hz, got {rate!r}")
+def _check_config(config, name: str, positive=(), nonneg=(), vectors=(), directions=()) -> None:
+    """Validate a sensor configuration's fields, naming the bad one (``name.field``):
+    ``positive`` finite > 0 (``range`` may be infinite), ``nonneg`` finite ≥ 0, ``vectors``
+    three finite numbers, ``directions`` three finite numbers, not all zero; ``rate`` is
+    always positive."""
+    for field in ("rate",) + tuple(positive):
+        v = getattr(config, field)
+        if not (isinstance(v, numbers.Real) and v > 0 and (math.isfinite(v) or field == "range")):
+            raise ValueError(f"{name}.{field}: must be a positive number, got {v!r}")
+    for field in nonneg:
+        v = getattr(config, field)
+        if not (isinstance(v, numbers.Real) and math.isfinite(v) and v >= 0):
+            raise ValueError(f"{name}.{field}: must be a finite number >= 0, got {v!r}")
+    for field in tuple(vectors) + tuple(directions):
+        a = np.asarray(getattr(config, field), dtype=float)
+        if a.shape != (3,) or not np.all(np.isfinite(a)) or (field in directions and not np.any(a)):
+            what = "a non-zero direction" if field in directions else "3 finite numbers"
+            raise ValueError(f"{name}.{field}: must be {what}, got {getattr(config, field)!r}")
 
 
 def _error_matrix(scale_factor, misalignment) -> np.ndarray:
@@ -179,6 +195,11 @@ class GyroConfig:
     range: float = math.inf
     resolution: float = 0.0
 
+    def __post_init__(self):
+        _check_config(self, "gyro", positive=("bias_correlation_time", "range"),
+                      nonneg=("arw", "rrw", "bias_instability", "resolution"),
+                      vectors=("bias", "scale_factor", "misalignment"))
+
 
 class Gyro:
     """Rate gyro: ``ω̃ = sat(Q(M ω + β̄ + η))`` with Farrenkopf's discrete noise model.
@@ -191,7 +212,6 @@ class Gyro:
     """
 
     def __init__(self, config: GyroConfig, rng: np.random.Generator):
-        _check_rate(config.rate, "gyro")
         self.config = config
         self._rng = rng
         self.period = 1.0 / config.rate
@@ -283,12 +303,17 @@ class MagnetometerConfig:
     resolution: float = 0.0
     torquer_coupling: float = 0.0
 
+    def __post_init__(self):
+        _check_config(self, "magnetometer", positive=("range",), nonneg=("noise", "resolution"),
+                      vectors=("bias", "scale_factor", "misalignment"))
+        if not math.isfinite(self.torquer_coupling):
+            raise ValueError(f"magnetometer.torquer_coupling: must be finite, got {self.torquer_coupling!r}")
+
 
 class Magnetometer:
     """``b̃ = sat(Q(M b + bias + c·m + σ w))``, body frame, tesla (Markley & Crassidis [4]_, ch. 4)."""
 
     def __init__(self, config: MagnetometerConfig, rng: np.random.Generator):
-        _check_rate(config.rate, "magnetometer")
         self.config = config
         self.period = 1.0 / config.rate
         self._mT = _error_matrix(config.scale_factor, config.misalignment).T.copy()
@@ -342,6 +367,16 @@ class CoarseSunSensorConfig:
     resolution: float = 0.0
     albedo: bool = True
 
+    def __post_init__(self):
+        _check_config(self, "sun_sensors", positive=("scale",), nonneg=("noise", "resolution"))
+        n = np.asarray(self.normals, dtype=float)
+        if n.ndim != 2 or n.shape[1] != 3 or n.shape[0] == 0 or not np.all(np.isfinite(n)):
+            raise ValueError(f"sun_sensors.normals: expected (k, 3) finite numbers, got shape {n.shape}")
+        if not np.all(np.linalg.norm(n, axis=1) > 0):
+            raise ValueError(f"sun_sensors.normals: a normal is zero: {self.normals!r}")
+        if not 0 < self.fov <= math.pi / 2:
+            raise ValueError(f"sun_sensors.fov: must be in (0, 90] deg, got {math.degrees(self.fov)} deg")
+
 
 class CoarseSunSensors:
     """Cosine photodiodes: ``I_j = scale·[ν (1 AU/d)² max(0, n_j·ŝ)·[∠(n_j, ŝ) < fov] + E_alb,j/Φ] + noise``.
@@ -353,12 +388,7 @@ class CoarseSunSensors:
     """
 
     def __init__(self, config: CoarseSunSensorConfig, rng: np.random.Generator):
-        _check_rate(config.rate, "sun_sensors")
         n = np.asarray(config.normals, dtype=float)
-        if n.ndim != 2 or n.shape[1] != 3 or n.shape[0] == 0:
-            raise ValueError(f"sun_sensors.normals: expected (k, 3), got shape {n.shape}")
-        if not 0 < config.fov <= math.pi / 2:
-            raise ValueError(f"sun_sensors.fov: must be in (0, 90] deg, got {math.degrees(config.fov)} deg")
         self.config = config
         k = n.shape[0]
         self._noise = _RowStream(lambda m: config.noise * rng.standard_normal((m, k)))
@@ -426,8 +456,15 @@ class FineSunSensorConfig:
     noise: float = math.radians(0.1)
     min_illumination: float = 0.5
 
+    def __post_init__(self):
+        _check_config(self, "fine_sun_sensor", positive=("fov",), nonneg=("noise", "min_illumination"),
+                      vectors=("x_axis",), directions=("boresight",))
+        if self.min_illumination > 1.0:
+            raise ValueError(f"fine_sun_sensor.min_illumination: must be in [0, 1], "
+                             f"got {self.min_illumination!r}")
 
-def _sensor_frame(boresight, x_axis) -> np.ndarray:
+
+def sensor_frame(boresight, x_axis) -> np.ndarray:
     """Rows = sensor x, y, z axes in the body frame."""
     z = np.asarray(boresight, dtype=float)
     z = z / np.linalg.norm(z)
@@ -448,11 +485,10 @@ class FineSunSensor:
     """
 
     def __init__(self, config: FineSunSensorConfig, rng: np.random.Generator):
-        _check_rate(config.rate, "fine_sun_sensor")
         self.config = config
         self._noise = _normal_stream(rng, 2)
         self.period = 1.0 / config.rate
-        self.frame = _sensor_frame(config.boresight, config.x_axis)
+        self.frame = sensor_frame(config.boresight, config.x_axis)
         self._cos_fov = math.cos(config.fov)
 
     def measure(self, t, s_body, nu) -> Reading:
@@ -493,6 +529,11 @@ class StarTrackerConfig:
     earth_exclusion: float = math.radians(20.0)
     moon_exclusion: float = math.radians(10.0)
 
+    def __post_init__(self):
+        _check_config(self, "star_tracker",
+                      nonneg=("noise_cross", "noise_about", "sun_exclusion", "earth_exclusion",
+                              "moon_exclusion"), vectors=("x_axis",), directions=("boresight",))
+
 
 class StarTracker:
     """Measured attitude ``q̃ = q ⊗ δq(R_sᵀ ε)``, ε ~ N(0, diag(σ_c², σ_c², σ_a²)) in sensor axes.
@@ -503,11 +544,10 @@ class StarTracker:
     """
 
     def __init__(self, config: StarTrackerConfig, rng: np.random.Generator):
-        _check_rate(config.rate, "star_tracker")
         self.config = config
         self._noise = _normal_stream(rng, 3)
         self.period = 1.0 / config.rate
-        self.frame = _sensor_frame(config.boresight, config.x_axis)
+        self.frame = sensor_frame(config.boresight, config.x_axis)
         self._sigma = np.array([config.noise_cross, config.noise_cross, config.noise_about])
 
     def measure(self, t, q, s_body, moon_body, nadir_body, r_norm) -> Reading:
@@ -560,12 +600,14 @@ class GPSConfig:
     position_noise: float = 10.0
     velocity_noise: float = 0.1
 
+    def __post_init__(self):
+        _check_config(self, "gps", nonneg=("position_noise", "velocity_noise"))
+
 
 class GPS:
     """Position and velocity fix ``[r + σ_r w, v + σ_v w]`` (6,), GCRF, m and m/s."""
 
     def __init__(self, config: GPSConfig, rng: np.random.Generator):
-        _check_rate(config.rate, "gps")
         self.config = config
         self._noise = _normal_stream(rng, 6)
         self.period = 1.0 / config.rate

@@ -30,6 +30,7 @@ from simulation.sensors import (
     MagnetometerConfig,
     SensorSuiteConfig,
     StarTrackerConfig,
+    sensor_frame,
 )
 from symbolic.spacecraft import Facet, box_facets
 
@@ -237,13 +238,18 @@ def _sun_sensors(c: Table) -> CoarseSunSensorConfig:
 
 
 def _boresight_mounting(t: Table) -> dict:
-    """``boresight`` (unit vector, body) and ``x_axis`` (body, default +x) of a sensor that
-    looks along one axis, as keyword arguments of its config (the sensor model makes x
-    orthogonal to the boresight)."""
-    return {
-        "boresight": tuple(t.vector("boresight", unit_norm=True)),
-        "x_axis": tuple(t.vector("x_axis", default=(1, 0, 0))),
-    }
+    """``boresight`` (unit vector, body) and ``x_axis`` (body; default +x, or +y for a
+    boresight within 8° of ±x) of a sensor that looks along one axis, as keyword arguments
+    of its config (the sensor model makes x orthogonal to the boresight). An x axis parallel
+    to the boresight is an error naming the key."""
+    boresight = t.vector("boresight", unit_norm=True)
+    default = (0.0, 1.0, 0.0) if abs(boresight[0]) > math.cos(math.radians(8.0)) else (1.0, 0.0, 0.0)
+    x_axis = t.vector("x_axis", default=default)
+    try:
+        sensor_frame(boresight, x_axis)
+    except ValueError as exc:
+        raise t.error("x_axis", str(exc)) from None
+    return {"boresight": tuple(boresight), "x_axis": tuple(x_axis)}
 
 
 def _fine_sun_sensor(f: Table) -> FineSunSensorConfig:

@@ -217,3 +217,15 @@ def test_user_flight_software_options_converted(tmp_path):
     wrong = text.replace("hold_min = 2", "holdd = 2")
     with pytest.raises(ScenarioError, match=r"flight_software.options: rejected by"):
         Scenario.from_toml(write(tmp_path, wrong))
+
+
+def test_sensor_mounting_x_axis(tmp_path):
+    """A fine sun sensor looking along +x gets +y as its default x axis; an x axis parallel
+    to the boresight is an error naming the key and the file when the file is read."""
+    fss = '\n[spacecraft.sensors.fine_sun_sensor]\nrate_hz = 1\nboresight = [1, 0, 0]\n'
+    text = MINIMAL.replace("[attitude]", fss + "\n[attitude]")
+    s = Scenario.from_toml(write(tmp_path, text))
+    assert s.spacecraft.sensors.fine_sun_sensor.x_axis == (0.0, 1.0, 0.0)
+    bad = text.replace("boresight = [1, 0, 0]", "boresight = [1, 0, 0]\nx_axis = [-2, 0, 0]")
+    with pytest.raises(ScenarioError, match=r"fine_sun_sensor\.x_axis: .*parallel to the boresight.*foo"):
+        Scenario.from_toml(write(tmp_path, bad))

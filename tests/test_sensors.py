@@ -142,9 +142,24 @@ def test_gps_noise():
     np.testing.assert_allclose((out[:, 3:] - v).std(axis=0), 0.05, rtol=0.03)
 
 
-def test_bad_rate_rejected():
-    with pytest.raises(ValueError, match="gyro.rate"):
-        S.Gyro(S.GyroConfig(rate=0.0), np.random.default_rng())
+@pytest.mark.parametrize("make, message", [
+    (lambda: S.GyroConfig(rate=0.0), "gyro.rate: must be a positive number"),
+    (lambda: S.GyroConfig(arw=float("nan")), "gyro.arw: must be a finite number >= 0"),
+    (lambda: S.GyroConfig(bias_instability=1e-5, bias_correlation_time=-1.0), "gyro.bias_correlation_time"),
+    (lambda: S.GyroConfig(bias=(0.0, 0.0)), "gyro.bias: must be 3 finite numbers"),
+    (lambda: S.MagnetometerConfig(noise=-1e-9), "magnetometer.noise"),
+    (lambda: S.CoarseSunSensorConfig(normals=((1, 0, 0), (0, 0, 0))), "sun_sensors.normals: a normal is"),
+    (lambda: S.CoarseSunSensorConfig(fov=2.0), r"sun_sensors.fov: must be in \(0, 90\]"),
+    (lambda: S.FineSunSensorConfig(boresight=(0.0, 0.0, 0.0)), "fine_sun_sensor.boresight: must be a non-"),
+    (lambda: S.StarTrackerConfig(noise_about=float("inf")), "star_tracker.noise_about"),
+    (lambda: S.GPSConfig(position_noise=float("nan")), "gps.position_noise"),
+])
+def test_bad_configs_rejected_by_name(make, message):
+    """Every sensor configuration checks its own fields (also when built in Python, not only
+    from a scenario file): a bad value is a ValueError naming ``sensor.field``."""
+    with pytest.raises(ValueError, match=message):
+        make()
+    assert S.GyroConfig(range=math.inf).range == math.inf  # an unlimited range is allowed
 
 
 def test_gyro_batch_equals_sample_by_sample():
