@@ -502,7 +502,8 @@ MODELS = ("exponential", "harris-priester", "nrlmsis")
 
 
 @functools.lru_cache(maxsize=8)
-def model(name: str, f107: float = 150.0, f107a: float = 150.0, ap: float = 4.0):
+def model(name: str, f107: float = 150.0, f107a: float = 150.0, ap: float = 4.0,
+          harris_priester_n: float = 2.0):
     """The density model called ``name`` (one of :data:`MODELS`) for a solar activity.
 
     Parameters
@@ -514,6 +515,9 @@ def model(name: str, f107: float = 150.0, f107a: float = 150.0, ap: float = 4.0)
         exponential model neither.
     ap : float
         Daily Ap index (NRLMSIS).
+    harris_priester_n : float
+        Harris–Priester's bulge exponent: 2 for low inclinations, up to 6 for polar orbits
+        (Montenbruck & Gill 2000, §3.5.2).
 
     Notes
     -----
@@ -524,7 +528,7 @@ def model(name: str, f107: float = 150.0, f107a: float = 150.0, ap: float = 4.0)
     if name == "exponential":
         return Exponential()
     if name == "harris-priester":
-        return HarrisPriester(f107a=f107a)
+        return HarrisPriester(n=harris_priester_n, f107a=f107a)
     if name == "nrlmsis":
         return NRLMSIS(f107=f107, f107a=f107a, ap=ap)
     raise ValueError(f"atmosphere model {name!r}: expected one of {MODELS}")

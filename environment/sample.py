@@ -58,6 +58,8 @@ class EnvironmentConfig:
         of the previous day; f107a: its 81-day mean). Harris-Priester takes ``f107a`` alone,
         the mean flux its GTDS tables are indexed by (65-275 sfu, interpolated between
         levels; out of range: ValueError here); the exponential model ignores them.
+    harris_priester_n : float
+        Harris–Priester's bulge exponent, 2 (low inclination) to 6 (polar orbits).
     """
 
     igrf_degree: int = 13
@@ -69,6 +71,7 @@ class EnvironmentConfig:
     f107: float = 150.0
     f107a: float = 150.0
     ap: float = 4.0
+    harris_priester_n: float = 2.0
 
     def __post_init__(self):
         if (isinstance(self.igrf_degree, bool) or not isinstance(self.igrf_degree, int)
@@ -89,6 +92,9 @@ class EnvironmentConfig:
             if isinstance(value, bool) or not (isinstance(value, numbers.Real) and math.isfinite(value)
                                                and value >= 0.0):
                 raise ValueError(f"{name}: expected a finite non-negative number, got {value!r}")
+        n = self.harris_priester_n
+        if isinstance(n, bool) or not (isinstance(n, numbers.Real) and math.isfinite(n) and n > 0):
+            raise ValueError(f"harris_priester_n: expected a positive exponent (2 to 6), got {n!r}")
         if self.atmosphere == "harris-priester":
             from environment.atmosphere import HarrisPriester
 
@@ -242,7 +248,8 @@ def environment_sample(t, r, v, epoch, config: EnvironmentConfig | None = None) 
     if config.atmosphere == "none":
         rho = np.zeros(t.size)
     else:
-        rho = atmosphere_model(config.atmosphere, config.f107, config.f107a, config.ap).density(r, jd)
+        rho = atmosphere_model(config.atmosphere, config.f107, config.f107a, config.ap,
+                               config.harris_priester_n).density(r, jd)
     return EnvironmentSample(
         t=t,
         jd_utc=jd,

@@ -379,6 +379,7 @@ def _environment(t: Table) -> tuple[EnvironmentConfig, tuple, float]:
             eclipse=t.string("eclipse", default="conical", choices=ECLIPSE_MODELS),
             f107=t.number("f107", default=150.0, positive=True),
             f107a=t.number("f107a", default=150.0, positive=True),
+            harris_priester_n=t.number("harris_priester_n", default=2.0, positive=True),
             ap=t.number("ap", default=4.0, nonneg=True),
         )
     except ValueError as exc:

@@ -324,6 +324,14 @@ def test_environment_sample_harris_priester_uses_mean_flux():
     with pytest.raises(ValueError, match="f107a: .*65-275 sfu, got 300.0"):
         EnvironmentConfig(atmosphere="harris-priester", f107a=300.0)
     EnvironmentConfig(atmosphere="nrlmsis", f107a=300.0)  # NRLMSIS has no such limit
+    # the bulge exponent reaches the model (polar orbits: n = 6), a bad one is refused by name
+    cfg6 = EnvironmentConfig(atmosphere="harris-priester", albedo=False, harris_priester_n=6.0)
+    np.testing.assert_array_equal(environment_sample(t, r, v, epoch, cfg6).rho,
+                                  HarrisPriester(n=6.0, f107a=150.0).density(r, jd))
+    assert not np.array_equal(HarrisPriester(n=6.0, f107a=150.0).density(r, jd),
+                              HarrisPriester(n=2.0, f107a=150.0).density(r, jd))
+    with pytest.raises(ValueError, match="harris_priester_n: expected a positive exponent"):
+        EnvironmentConfig(harris_priester_n=0.0)
 
 
 # --------------------------------------------------------------------- NRLMSIS ---------
