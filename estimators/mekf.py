@@ -152,12 +152,15 @@ def _joseph(P, H, y, R):
 def _fused_update_function(n: int, kind: str, model: ca.Function | None, threshold: float) -> ca.Function:
     """CasADi update of one sensor kind, from the global state to the reset global state.
 
-    ``(q, β, b_m, P, z, ref, σ²) -> (q⁺, β⁺, b_m⁺, P⁺, checks, y, H)`` with ``checks = [NIS,
+    ``(q, β, b_m, P, z, ref, R) -> (q⁺, β⁺, b_m⁺, P⁺, checks, y, H)`` with ``R`` the
+    measurement noise covariance (m×m) and ``checks = [NIS,
     dof, min diag P⁺, Σ P⁺]`` (one small output read at once: the last two flag a covariance
     that lost positive diagonal or finiteness); ``y`` and ``H`` are the innovation and the
     error-state Jacobian (for the filterpy back end).
     kind: "mag", "sun" (``h = R(q)ᵀ ref (+ b_m)``), "css" (cosines, masked), "fss" (angles,
-    innovation wrapped to ±π), "star" (``z`` the measured quaternion).
+    innovation wrapped to ±π), "star" (``z`` the measured quaternion). For "css" the rows
+    and columns of ``R`` of the photodiodes not used are reduced to their variance, so a
+    correlated ``R`` never couples a used photodiode to an unused one.
     """
     q = ca.SX.sym("q", 4)
     beta = ca.SX.sym("beta", 3)
@@ -166,8 +169,10 @@ def _fused_update_function(n: int, kind: str, model: ca.Function | None, thresho
     m = 4 if kind == "star" else model.size1_out(0)
     z = ca.SX.sym("z", m)
     ref = ca.SX.sym("ref", 3)
-    sig2 = ca.SX.sym("sigma2", 3 if kind == "star" else m)
-    H = ca.SX.zeros(3 if kind == "star" else m, n)
+    m_y = 3 if kind == "star" else m
+    R = ca.SX.sym("R", m_y, m_y)
+    R_use = R
+    H = ca.SX.zeros(m_y, n)
     if kind == "star":
         y = rotation_vector(qmul(qconj(q), z))
         H[:, :3] = ca.SX.eye(3)
@@ -187,15 +192,16 @@ def _fused_update_function(n: int, kind: str, model: ca.Function | None, thresho
             y = use * y
             H[:, :3] = ca.diag(use) @ h_theta
             dof = ca.sum1(use)
-    dx, P_next, nis = _joseph(P, H, y, ca.diag(sig2))
+            R_use = ca.diag(use) @ R @ ca.diag(use) + ca.diag((1 - use) * ca.diag(R))
+    dx, P_next, nis = _joseph(P, H, y, R_use)
     q_next = normalize(qmul(q, error_quaternion(dx[:3])))
     mb_next = mb + dx[6:9] if n == 9 else mb
     return ca.Function(
-        f"mekf_update_{kind}", [q, beta, mb, P, z, ref, sig2],
+        f"mekf_update_{kind}", [q, beta, mb, P, z, ref, R],
         [ca.densify(e) for e in (q_next, beta + dx[3:6], mb_next, P_next,
                                  ca.vertcat(nis, dof, ca.mmin(ca.diag(P_next)), ca.sum1(ca.sum2(P_next))),
                                  y, H)],
-        ["q", "beta", "mag_bias", "P", "z", "ref", "sigma2"],
+        ["q", "beta", "mag_bias", "P", "z", "ref", "R"],
         ["q_next", "beta_next", "mag_bias_next", "P_next", "checks", "y", "H"],
     )
 
@@ -293,7 +299,7 @@ class MEKF:
         self._propagate = FastFunction(self._maybe_compiled(_propagation_function(self.n)))
         self._reset = FastFunction(_reset_function())
         self._fused_updates: dict[str, FastFunction] = {}
-        self._sig2_cache: dict = {}
+        self._noise_cache: dict = {}
 
     @property
     def bias(self) -> np.ndarray:
@@ -350,26 +356,41 @@ class MEKF:
             )
         return self._fused_updates[kind]
 
-    def _sigma2(self, kind: str, sigma, m: int) -> np.ndarray:
-        """Measurement variances (m,) from ``sigma`` (scalar or (m,)), checked; the last
+    def _noise(self, kind: str, sigma, m: int) -> np.ndarray:
+        """Measurement noise covariance (m, m) from ``sigma``: a scalar or (m,) standard
+        deviations, or an (m, m) covariance (symmetric positive definite), checked; the last
         scalar sigma of each kind is remembered, since filters are usually called with the
         same one every step."""
-        last = self._sig2_cache.get(kind)
+        last = self._noise_cache.get(kind)
         if last is not None and isinstance(sigma, float) and last[0] == sigma:
             return last[1]
-        sig2 = np.square(np.asarray(sigma, dtype=float)) * np.ones(m)
-        if sig2.shape != (m,) or not (sig2 > 0.0).all() or not np.isfinite(sig2).all():
-            raise ValueError(f"{kind} update: sigma={sigma!r} must be positive and finite "
-                             f"(scalar or {m})")
+        a = np.asarray(sigma, dtype=float)
+        if a.ndim == 2:
+            R = 0.5 * (a + a.T)
+            ok = a.shape == (m, m) and np.all(np.isfinite(a)) and np.allclose(a, a.T, rtol=1e-9, atol=0)
+            if ok:
+                try:
+                    np.linalg.cholesky(R)
+                except np.linalg.LinAlgError:
+                    ok = False
+        elif a.ndim == 0 or a.shape == (m,):
+            sig2 = np.square(a) * np.ones(m)
+            ok = bool((sig2 > 0.0).all()) and bool(np.isfinite(sig2).all())
+            R = np.diag(sig2)
+        else:
+            ok = False
+        if not ok:
+            raise ValueError(f"{kind} update: sigma={sigma!r} must be positive and finite standard "
+                             f"deviations (scalar or {m}) or a ({m}, {m}) positive-definite covariance")
         if isinstance(sigma, float):
-            self._sig2_cache[kind] = (sigma, sig2)
-        return sig2
+            self._noise_cache[kind] = (sigma, R)
+        return R
 
     def _apply(self, kind: str, z, ref, sigma, m: int, gate: bool = True) -> UpdateResult:
         """Predict, gate and apply one update of ``kind``; all model algebra is compiled."""
-        sig2 = self._sigma2(kind, sigma, m)
+        R = self._noise(kind, sigma, m)
         q, beta, mb, P, checks, y, H = self._fused(kind)(
-            self.q, self._second, self.mag_bias, self.P.ravel(), z, ref, sig2
+            self.q, self._second, self.mag_bias, self.P.ravel(), z, ref, R.ravel()
         )
         nis, dof, p_min, p_sum = checks.tolist()
         dof = int(round(dof))
@@ -380,7 +401,10 @@ class MEKF:
         if gate and not self.gate.accept(kind, nis, dof):
             return UpdateResult(False, nis, dof, y.copy())
         if self.backend == "filterpy":
-            dx, P = kalman_update(np.zeros(self.n), self.P, y, np.diag(sig2), H)
+            if kind == "css":  # as compiled: unused photodiodes (zero rows of H) decoupled in R
+                use = np.any(H != 0.0, axis=1)
+                R = R * np.outer(use, use) + np.diag(np.where(use, 0.0, R.diagonal()))
+            dx, P = kalman_update(np.zeros(self.n), self.P, y, R, H)
             P = 0.5 * (P + P.T)
             q = self._reset(self.q, dx[:3])
             beta = self._second + dx[3:6]
@@ -440,8 +464,10 @@ class MEKF:
         """Star-tracker update from a measured attitude quaternion (body → GCRF).
 
         The innovation is the body-frame rotation vector of ``q̂* ⊗ q_meas``, whose exact
-        Jacobian with respect to δθ at δθ = 0 is the identity. ``sigma`` (rad): scalar, or
-        (3,) per body axis (e.g. larger about the boresight). ``gate=False`` skips the
+        Jacobian with respect to δθ at δθ = 0 is the identity. ``sigma`` (rad): scalar, (3,)
+        per body axis, or the (3, 3) covariance (rad²) in body axes — ``Fᵀ diag(σ_x², σ_y²,
+        σ_about²) F`` for a tracker whose axes are the rows of ``F`` (larger about the
+        boresight, correlated in body axes when it is not along one). ``gate=False`` skips the
         innovation gate, e.g. for the first attitude after a tracker outage, which is far
         more accurate than the filter's drifted prior.
         """

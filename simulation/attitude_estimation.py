@@ -194,7 +194,8 @@ class AttitudeEstimator:
         if self.star is not None:  # the tracker's noise (across, across, about the boresight) in body axes
             sig = np.array([self.star.noise_cross, self.star.noise_cross, self.star.noise_about])
             frame = sensor_frame(self.star.boresight, self.star.x_axis)
-            self._star_sigma = np.sqrt(np.diag(frame.T @ np.diag(sig**2) @ frame))
+            # its noise covariance in body axes (correlated unless the tracker looks along one)
+            self._star_sigma = frame.T @ np.diag(np.maximum(sig, 1e-9) ** 2) @ frame
         self._last_star = None
         self._star_period = 1.0 / self.star.rate if self.star is not None else math.inf
         self._last_t = None

@@ -150,3 +150,54 @@ def test_compiled_and_virtual_machine_filters_agree():
             f.propagate(d["gyro"][k], 1.0)
     np.testing.assert_allclose(fa.q, fb.q, atol=1e-12)
     np.testing.assert_allclose(fa.P, fb.P, rtol=1e-9, atol=1e-22)
+
+
+def test_star_tracker_with_a_full_body_covariance():
+    """A tracker looking along (1, 1, 0)/√2 has a correlated noise covariance in body axes:
+    the compiled update with that (3, 3) R equals filterpy's Kalman update with it (1e-12),
+    shrinks the variance about the well-measured axes far more than about the boresight,
+    and a scalar sigma equals the diagonal covariance it stands for; a non-positive-definite
+    R is refused."""
+    b = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    x = np.array([0.0, 0.0, 1.0])
+    frame = np.vstack([x, np.cross(b, x), b])  # rows: tracker x, y, boresight in body axes
+    R = frame.T @ np.diag(np.radians([5 / 3600, 5 / 3600, 40 / 3600]) ** 2) @ frame
+    q_meas = Rotation.from_rotvec([1e-5, -2e-5, 3e-5]).as_quat(scalar_first=True)
+    P0 = np.diag([1e-6] * 3 + [1e-10] * 3)
+    fa = MEKF([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U), P0=P0, gate_probability=None)
+    fb = MEKF([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U), P0=P0, gate_probability=None, backend="filterpy")
+    for f in (fa, fb):
+        assert f.update_star_tracker(q_meas, R).accepted
+    np.testing.assert_allclose(fa.q, fb.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fa.P, fb.P, rtol=1e-12, atol=1e-24)
+    var = np.einsum("i,ij,j->", b, fa.P[:3, :3], b), np.einsum("i,ij,j->", x, fa.P[:3, :3], x)
+    assert var[0] > 30.0 * var[1]  # (40″)² about the boresight against (5″)² across it
+    fs = MEKF([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U), P0=P0, gate_probability=None)
+    fd = MEKF([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U), P0=P0, gate_probability=None)
+    fs.update_star_tracker(q_meas, 1e-4)
+    fd.update_star_tracker(q_meas, np.eye(3) * 1e-8)
+    np.testing.assert_allclose(fs.P, fd.P, rtol=1e-14, atol=0)
+    with pytest.raises(ValueError, match=r"positive-definite covariance"):
+        fs.update_star_tracker(q_meas, np.diag([1e-8, -1e-8, 1e-8]))
+
+
+def test_css_correlated_noise_ignores_unused_photodiodes():
+    """With a correlated CSS noise covariance, photodiodes the update does not use (dark ones)
+    do not couple to the used ones: the update equals the one with their correlations
+    removed (1e-14), and the compiled and filterpy back ends agree (1e-12)."""
+    s = np.array([0.6, 0.0, 0.8])
+    z = np.maximum(CUBE @ s, 0.0) + np.array([0.01, 0.0, 0.0, 0.0, -0.02, 0.0])
+    R = np.full((6, 6), 2e-5) + np.eye(6) * 1e-4  # correlated, positive definite
+    R_dark = R.copy()
+    dark = np.array([False, True, True, True, False, True])  # only +x and +z are lit
+    R_dark[np.ix_(dark, ~dark)] = R_dark[np.ix_(~dark, dark)] = 0.0
+    R_dark[np.ix_(dark, dark)] = np.diag(np.diag(R)[dark])
+    out = []
+    for sigma, backend in ((R, "casadi"), (R_dark, "casadi"), (R, "filterpy")):
+        f = MEKF([1, 0, 0, 0], GyroNoise(SIG_V, SIG_U), css_normals=CUBE, gate_probability=None,
+                 backend=backend)
+        assert f.update_css(z, s, sigma).dof == 2
+        out.append((f.q, f.P))
+    np.testing.assert_allclose(out[0][1], out[1][1], rtol=1e-14, atol=0)
+    np.testing.assert_allclose(out[0][0], out[1][0], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(out[0][1], out[2][1], rtol=1e-12, atol=1e-24)
