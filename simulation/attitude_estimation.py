@@ -218,9 +218,13 @@ class AttitudeEstimator:
         return valid is True or (valid is not False and bool(np.all(valid)))
 
     def _css_normalised(self, meas: Measurements, t: float):
+        """Photodiode outputs as fractions of full Sun at normal incidence: divided by the
+        scale, the Sun-distance factor and the on-board illumination fraction (penumbra)."""
+        ref = meas.reference
         r_sun = self._sun_gcrf(t)
-        d = math.hypot(*(r_sun - meas.reference.r_gcrf).tolist())
-        return np.asarray(meas.sun_sensors.value, dtype=float) / (self.css_scale * (AU / d) ** 2)
+        d = math.hypot(*(r_sun - ref.r_gcrf).tolist())
+        nu = max(float(getattr(ref, "illumination", 1.0)), 0.5)  # below 0.5 no Sun update is made
+        return np.asarray(meas.sun_sensors.value, dtype=float) / (self.css_scale * nu * (AU / d) ** 2)
 
     def _start(self, t, meas: Measurements) -> bool:
         if self.q0 is not None:

@@ -57,6 +57,9 @@ class Reference:
         On-board orbit (the scenario's propagator).
     eclipse : bool
         True when the on-board model predicts umbra or penumbra (ν < 0.5).
+    illumination : float
+        The on-board model's illumination fraction ν (0 umbra … 1 full Sun; the scenario's
+        eclipse model), e.g. to scale Sun-sensor predictions in penumbra.
     """
 
     b_gcrf: np.ndarray
@@ -64,6 +67,7 @@ class Reference:
     r_gcrf: np.ndarray
     v_gcrf: np.ndarray
     eclipse: bool
+    illumination: float = 1.0
 
 
 @dataclass

@@ -329,7 +329,7 @@ def run(scenario: Scenario, progress: bool = True, flight_software=None, compile
                     rd = s.measure(t, env.r[k], env.v[k])
                 latest[name] = rd
             ref = Reference(b_gcrf=ch.b_ref[j], sun_gcrf=env.sun_gcrf[k], r_gcrf=env.r[k],
-                            v_gcrf=env.v[k], eclipse=bool(env.nu[k] < 0.5))
+                            v_gcrf=env.v[k], eclipse=bool(env.nu[k] < 0.5), illumination=float(env.nu[k]))
             cmd = fsw.step(t, Measurements(t, wheel_speed=w_rel, reference=ref, **latest))
             _check_commands(cmd, nw, t)
             if mtq is not None:

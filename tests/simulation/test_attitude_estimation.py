@@ -181,3 +181,27 @@ def test_fine_sun_sensor_sharpens_the_mekf():
     ukf = ModularFlightSoftware([Mode("est", _Off(), AttitudeEstimator("ukf"))])
     with pytest.warns(RuntimeWarning, match="UKF has no fine-sun-sensor update"):
         run(with_fss.replace(duration=5.0), progress=False, flight_software=ukf)
+
+
+def test_css_normalisation_divides_by_the_onboard_illumination():
+    """In penumbra the photodiode outputs are normalised by the on-board illumination fraction
+    as well as the scale and the Sun distance, so a half-lit Sun reads as full Sun (1e-12)."""
+    from types import SimpleNamespace
+
+    from environment.constants import AU
+    from environment.ephemeris import sun_position
+    from simulation.flight_software import Reference
+
+    scn = Scenario.default()
+    est = AttitudeEstimator("mekf")
+    est.context = SimpleNamespace(epoch=scn.epoch)
+    est.css_scale = 2.0
+    est._sun_cache = (None, None)
+    r = np.array([7.0e6, 0.0, 0.0])
+    d = np.linalg.norm(np.asarray(sun_position(scn.epoch.jd_utc(0.0))) - r)
+    cosines = np.array([0.5, 0.0, 0.8])
+    for nu in (1.0, 0.7):
+        ref = Reference(np.zeros(3), np.array([1.0, 0, 0]), r, np.zeros(3), eclipse=False, illumination=nu)
+        reading = SimpleNamespace(value=est.css_scale * nu * (AU / d) ** 2 * cosines)
+        meas = SimpleNamespace(reference=ref, sun_sensors=reading)
+        np.testing.assert_allclose(est._css_normalised(meas, 0.0), cosines, rtol=1e-12)
