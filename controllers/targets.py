@@ -36,6 +36,7 @@ from environment._checks import as_vectors
 from environment.constants import MU_EARTH
 from environment.frames import gcrf_to_itrf, geodetic_to_itrf, lvlh_to_gcrf
 from environment.vectors import cross
+from estimators.deterministic import triad as triad_attitude
 from symbolic.quaternion import from_matrix, qconj, qmul
 
 __all__ = ["Target", "Nadir", "SunPointing", "Inertial", "GroundTarget"]
@@ -57,24 +58,20 @@ def _unit(v) -> np.ndarray:
 
 def triad(primary_b, secondary_b, primary, secondary) -> np.ndarray:
     """Attitude (body → GCRF, (N, 4)) putting body axis ``primary_b`` along ``primary``
-    (GCRF, (N, 3)) and ``secondary_b`` as close as possible to ``secondary`` (TRIAD [1]_).
+    (GCRF, (N, 3)) and ``secondary_b`` as close as possible to ``secondary`` (TRIAD [1]_,
+    :func:`estimators.deterministic.triad` with the primary pair as its anchor).
 
     Raises
     ------
     ValueError
         If the two directions are parallel at some instant (the roll is undefined).
     """
-    d1 = _unit(np.atleast_2d(primary))
-    c = cross(d1, np.atleast_2d(secondary))
-    cn = np.linalg.norm(c, axis=-1)
-    if np.any(cn < 1e-9 * np.linalg.norm(np.atleast_2d(secondary), axis=-1)):
-        raise ValueError("triad: the primary and secondary directions are parallel; roll undefined")
-    d2 = c / cn[:, None]
-    ref = np.stack([d1, d2, cross(d1, d2)], axis=-1)  # columns in GCRF
-    b1 = _unit(primary_b)
-    b2 = _unit(cross(b1, secondary_b))
-    body = np.stack([b1, b2, cross(b1, b2)], axis=-1)
-    return np.asarray(from_matrix(ref @ body.T), dtype=float)
+    primary = np.atleast_2d(primary)
+    secondary = np.broadcast_to(secondary, primary.shape)
+    b1 = np.broadcast_to(primary_b, primary.shape)
+    b2 = np.broadcast_to(secondary_b, primary.shape)
+    q, _ = triad_attitude(b1, b2, primary, secondary)
+    return np.asarray(q, dtype=float)
 
 
 class Target(ABC):
