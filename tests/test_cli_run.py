@@ -45,6 +45,9 @@ def test_run_prints_summary(tmp_path, capsys):
     assert main(["run", "--out", str(tmp_path), "--duration", "5"]) == 0
     text = capsys.readouterr().out
     assert "detumbled" in text and "results in" in text
+    # durations take the units of `leosim propagate` (a bare number is seconds)
+    assert main(["run", "--out", str(tmp_path), "--duration", "0.1m", "--quiet"]) == 0
+    assert json.loads((tmp_path / "summary.json").read_text())["sim_duration_s"] == 6.0
 
 
 def test_broken_scenario_file_gives_named_error(tmp_path, capsys):
@@ -68,3 +71,14 @@ def test_env_command_with_tle(capsys):
     text = capsys.readouterr().out
     h = float(text.split(" h ")[1].split(" km")[0])
     assert 580.0 < h < 650.0  # AAUSAT-II's ~600 km orbit
+
+
+def test_env_command_solar_activity(capsys):
+    """``--f107a`` reaches the density: Harris-Priester at 250 sfu gives more than at 75 sfu."""
+    rho = {}
+    for flux in ("75", "250"):
+        assert main(["env", "--r", "6978", "0", "0", "--at", "2020-03-20T12:00:00Z", "--f107a", flux]) == 0
+        line = next(ln for ln in capsys.readouterr().out.splitlines() if "density" in ln)
+        rho[flux] = float(line.split()[1])
+    assert rho["250"] > 3.0 * rho["75"]
+

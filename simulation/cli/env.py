@@ -23,6 +23,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--igrf-degree", type=int, default=13, help="IGRF degree (default 13)")
     parser.add_argument("--atmosphere", default="harris-priester",
                         choices=("exponential", "harris-priester", "nrlmsis"))
+    parser.add_argument("--f107", type=float, default=150.0,
+                        help="daily F10.7 of the previous day (nrlmsis), sfu (default 150)")
+    parser.add_argument("--f107a", type=float, default=150.0,
+                        help="81-day mean F10.7 (harris-priester: 65-275; nrlmsis), sfu (default 150)")
+    parser.add_argument("--ap", type=float, default=4.0, help="daily Ap (nrlmsis, default 4)")
 
 
 def _direction(u: np.ndarray) -> str:
@@ -46,7 +51,8 @@ def run(args) -> int:
     else:
         r = np.array([args.r], dtype=float) * 1000.0
         v = np.zeros((1, 3))
-    cfg = EnvironmentConfig(igrf_degree=args.igrf_degree, atmosphere=args.atmosphere, albedo=False)
+    cfg = EnvironmentConfig(igrf_degree=args.igrf_degree, atmosphere=args.atmosphere, albedo=False,
+                            f107=args.f107, f107a=args.f107a, ap=args.ap)
     env = environment_sample(np.zeros(1), r, v, at, cfg)
     jd = env.jd_utc
     r_itrf = np.einsum("nij,nj->ni", frames.gcrf_to_itrf(jd), r)

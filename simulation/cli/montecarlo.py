@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from simulation.cli._args import parse_duration
+
 HELP = "run a Monte Carlo campaign (seeded, dispersed runs of a scenario)"
 
 
@@ -20,7 +22,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="leosim-montecarlo", help="output directory")
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", help="address of a Dask scheduler (tcp://host:8786)")
-    p.add_argument("--duration", type=float, help="override the scenario duration, s")
+    p.add_argument("--duration", type=parse_duration, metavar="T",
+                   help="override the scenario duration, e.g. 3000 (s), 90m, 2h, 1d")
     p.add_argument("--attitude-deg", type=float, default=0.0, help="1-sigma initial attitude dispersion")
     p.add_argument("--rate-deg-s", type=float, default=0.0, help="1-sigma initial rate dispersion per axis")
     p.add_argument("--inertia-fraction", type=float, default=0.0, help="1-sigma relative inertia dispersion")

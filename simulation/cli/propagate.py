@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import pathlib
-import re
 
 import erfa
 import numpy as np
@@ -30,32 +29,11 @@ import numpy as np
 from environment.orbit import PROPAGATORS, TLE, propagator_from_tle
 from environment.orbit.force_spec import parse_force_spec
 from environment.time import Epoch
+from simulation.cli._args import parse_duration
 
 HELP = "propagate a TLE with a chosen propagator and write a GCRF ephemeris (CSV or CCSDS OEM)"
 
-_UNITS = {"s": 1.0, "sec": 1.0, "m": 60.0, "min": 60.0, "h": 3600.0, "d": 86400.0}
-_DURATION = re.compile(r"^\s*(\d+(?:\.\d*)?|\.\d+)(?:[eE]([+-]?\d+))?\s*([a-z]*)\s*$")
-
 CSV_HEADER = "utc,t_s,x_gcrf_m,y_gcrf_m,z_gcrf_m,vx_gcrf_m_s,vy_gcrf_m_s,vz_gcrf_m_s"
-
-
-def parse_duration(text: str) -> float:
-    """Seconds in a duration such as ``"6d"``, ``"90m"``, ``"3600s"``, ``"2h"`` or ``"1.5h"``.
-
-    Units: s (or sec), m (or min), h, d; a bare number is seconds.
-
-    Raises
-    ------
-    ValueError
-        For anything else, or a negative or non-finite value, naming the text.
-    """
-    m = _DURATION.match(str(text))
-    if m is None or m[3] not in ("", *_UNITS):
-        raise ValueError(f"duration {text!r}: expected a number and a unit s, m, h or d (e.g. '6d', '60s')")
-    value = float(m[1] + (f"e{m[2]}" if m[2] else "")) * _UNITS.get(m[3], 1.0)
-    if not np.isfinite(value):
-        raise ValueError(f"duration {text!r} is not finite")
-    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import sys
 
+from simulation.cli._args import parse_duration
+
 HELP = "run a scenario (default: the built-in AAUSAT-II case) and write results"
 
 
@@ -20,8 +22,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--plots", action="store_true", help="also write plots (needs matplotlib)")
     parser.add_argument("--csv", action="store_true", help="also write results.csv")
     parser.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
-    parser.add_argument("--duration", type=float, metavar="S",
-                        help="override the scenario duration, s")
+    parser.add_argument("--duration", type=parse_duration, metavar="T",
+                        help="override the scenario duration, e.g. 3000 (s), 90m, 2h, 1d")
 
 
 def _fmt(x, unit="", digits=3) -> str:
