@@ -517,7 +517,9 @@ class StarTrackerConfig:
         Noise standard deviation about the boresight, rad.
     sun_exclusion, earth_exclusion, moon_exclusion : float
         Half-angle exclusion cones around the Sun, the Earth's limb and the Moon, rad; no
-        output when the body is inside its cone.
+        output when the body is inside its cone. ``earth_exclusion`` is measured from the
+        limb and may be negative (down to −π: never blinded by the Earth, for idealised
+        studies with the boresight on the Earth).
     """
 
     rate: float = 4.0
@@ -531,8 +533,12 @@ class StarTrackerConfig:
 
     def __post_init__(self):
         _check_config(self, "star_tracker",
-                      nonneg=("noise_cross", "noise_about", "sun_exclusion", "earth_exclusion",
-                              "moon_exclusion"), vectors=("x_axis",), directions=("boresight",))
+                      nonneg=("noise_cross", "noise_about", "sun_exclusion", "moon_exclusion"),
+                      vectors=("x_axis",), directions=("boresight",))
+        earth = self.earth_exclusion
+        if not (isinstance(earth, numbers.Real) and -math.pi <= earth <= math.pi):
+            raise ValueError(f"star_tracker.earth_exclusion: must be an angle in [-pi, pi] rad from the "
+                             f"limb, got {self.earth_exclusion!r}")
 
 
 class StarTracker:

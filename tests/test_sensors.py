@@ -152,6 +152,7 @@ def test_gps_noise():
     (lambda: S.CoarseSunSensorConfig(fov=2.0), r"sun_sensors.fov: must be in \(0, 90\]"),
     (lambda: S.FineSunSensorConfig(boresight=(0.0, 0.0, 0.0)), "fine_sun_sensor.boresight: must be a non-"),
     (lambda: S.StarTrackerConfig(noise_about=float("inf")), "star_tracker.noise_about"),
+    (lambda: S.StarTrackerConfig(earth_exclusion=-4.0), r"star_tracker.earth_exclusion: must be an angle"),
     (lambda: S.GPSConfig(position_noise=float("nan")), "gps.position_noise"),
 ])
 def test_bad_configs_rejected_by_name(make, message):
@@ -160,6 +161,7 @@ def test_bad_configs_rejected_by_name(make, message):
     with pytest.raises(ValueError, match=message):
         make()
     assert S.GyroConfig(range=math.inf).range == math.inf  # an unlimited range is allowed
+    assert S.StarTrackerConfig(earth_exclusion=-math.pi).earth_exclusion == -math.pi  # never blinded
 
 
 def test_gyro_batch_equals_sample_by_sample():
