@@ -132,11 +132,13 @@ class AttitudeEstimator:
         self.history: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
         self.filter = None
         self.started_at: float | None = None
+        self.restarts = 0
 
     def summary(self) -> dict:
-        """For summary.json: the filter, when it started, and its innovation-gate counts."""
+        """For summary.json: the filter, when it (last) started, its restarts after gyro
+        saturation, and its innovation-gate counts."""
         gate = getattr(self.filter, "gate", None)
-        return {"filter": self.kind, "started_at_s": self.started_at,
+        return {"filter": self.kind, "started_at_s": self.started_at, "restarts": self.restarts,
                 "gate_rejected": dict(gate.rejected) if gate else {},
                 "gate_forced": dict(gate.forced) if gate else {}}
 
@@ -210,12 +212,15 @@ class AttitudeEstimator:
         return self._sun_cache[1]
 
     # --- the estimator interface --------------------------------------------------------
-    def _fresh(self, reading, t) -> bool:
-        """A valid sample taken at ``t`` (``valid`` is a bool, or per-element flags)."""
-        if reading is None or abs(reading.t - t) >= 1e-9:
-            return False
+    @staticmethod
+    def _valid(reading) -> bool:
+        """Whether a reading is valid (``valid`` is a bool, or per-element flags)."""
         valid = reading.valid
         return valid is True or (valid is not False and bool(np.all(valid)))
+
+    def _fresh(self, reading, t) -> bool:
+        """A valid sample taken at ``t``."""
+        return reading is not None and abs(reading.t - t) < 1e-9 and self._valid(reading)
 
     def _css_normalised(self, meas: Measurements, t: float):
         """Photodiode outputs as fractions of full Sun at normal incidence: divided by the
@@ -227,7 +232,7 @@ class AttitudeEstimator:
         return np.asarray(meas.sun_sensors.value, dtype=float) / (self.css_scale * nu * (AU / d) ** 2)
 
     def _start(self, t, meas: Measurements) -> bool:
-        if self.q0 is not None:
+        if self.q0 is not None and not self.restarts:  # a restart cannot reuse the initial attitude
             q0 = self.q0
         else:
             ref = meas.reference
@@ -260,11 +265,21 @@ class AttitudeEstimator:
         return True
 
     def update(self, t: float, meas: Measurements) -> Estimate | None:
-        """One estimation step at ``t`` (s since the epoch); None until the filter has started."""
+        """One estimation step at ``t`` (s since the epoch); None until the filter has
+        started, and while the gyro reading is invalid (saturated: the filter is dropped and
+        restarts from the q-method when the gyro reads again, counted in ``restarts``)."""
         gyro = meas.gyro
         if gyro is None and not self.gyroless:
             return None
         w = None if gyro is None else np.asarray(gyro.value, dtype=float)
+        if gyro is not None and not self.gyroless and not self._valid(gyro):
+            # saturated (invalid): the rate, hence the attitude, is unknown from here on; no
+            # estimate, and the filter restarts from the q-method once the gyro reads again
+            if self.filter is not None:
+                self.filter = None
+                self.restarts += 1
+            self._last_t, self._last_gyro = t, None
+            return None
         if self.filter is None:
             if not self._start(t, meas):
                 self._last_t, self._last_gyro = t, w

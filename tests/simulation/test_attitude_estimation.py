@@ -205,3 +205,24 @@ def test_css_normalisation_divides_by_the_onboard_illumination():
         reading = SimpleNamespace(value=est.css_scale * nu * (AU / d) ** 2 * cosines)
         meas = SimpleNamespace(reference=ref, sun_sensors=reading)
         np.testing.assert_allclose(est._css_normalised(meas, 0.0), cosines, rtol=1e-12)
+
+
+def test_gyro_saturation_drops_and_restarts_the_filter():
+    """A gyro of 4°/s range on a torque-free tumble whose x rate crosses it: no estimate is
+    made from a saturated (invalid) reading, the filter restarts from the q-method when the
+    gyro reads again (counted in the summary), and the restarted estimates stay within a
+    few degrees (RMS < 3°; measured 1.4° over 8 restarts)."""
+    scn = Scenario.default()
+    gyro = dataclasses.replace(scn.spacecraft.sensors.gyro, range=np.radians(4.0))
+    sensors = dataclasses.replace(scn.spacecraft.sensors, gyro=gyro)
+    scn = scn.replace(spacecraft=dataclasses.replace(scn.spacecraft, sensors=sensors),
+                      omega0=np.radians([4.2, 3.0, 1.0]), duration=3000.0)
+    est = AttitudeEstimator("mekf")
+    res = run(scn, progress=False, flight_software=ModularFlightSoftware([Mode("est", _Off(), est)]))
+    valid = res.gyro_valid.astype(bool)
+    has = np.isfinite(res.q_est[:, 0])
+    assert 0.2 < valid.mean() < 0.8 and has.any()
+    assert not np.any(has & ~valid)
+    assert est.summary()["restarts"] >= 2
+    err = np.degrees(attitude_error_angle(res.q_est[has], res.q[has]))
+    assert np.sqrt(np.mean(err**2)) < 3.0
