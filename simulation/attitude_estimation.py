@@ -193,11 +193,11 @@ class AttitudeEstimator:
                 self._fss_frame = sensor_frame(self.fss.boresight, self.fss.x_axis)  # body -> sensor
                 self._fss_sigma = max(float(self.fss.noise), 1e-6)  # rad per angle; > 0 for ideal sensors
         self.star = sensors.star_tracker
-        if self.star is not None:  # the tracker's noise (across, across, about the boresight) in body axes
+        if self.star is not None:
             sig = np.array([self.star.noise_cross, self.star.noise_cross, self.star.noise_about])
             frame = sensor_frame(self.star.boresight, self.star.x_axis)
             # its noise covariance in body axes (correlated unless the tracker looks along one)
-            self._star_sigma = frame.T @ np.diag(np.maximum(sig, 1e-9) ** 2) @ frame
+            self._star_cov = frame.T @ np.diag(np.maximum(sig, 1e-9) ** 2) @ frame
         self._last_star = None
         self._star_period = 1.0 / self.star.rate if self.star is not None else math.inf
         self._last_t = None
@@ -310,7 +310,7 @@ class AttitudeEstimator:
         if ref is not None and self.star is not None and self._fresh(meas.star_tracker, t):
             # the first attitude after an outage is not gated: the drifted prior is the outlier
             reacquired = self._last_star is None or t - self._last_star > 1.5 * self._star_period
-            f.update_star_tracker(np.asarray(meas.star_tracker.value, float), self._star_sigma,
+            f.update_star_tracker(np.asarray(meas.star_tracker.value, float), self._star_cov,
                                   gate=not reacquired)
             self._last_star = t
         if self.record:
