@@ -50,7 +50,7 @@ class Fixed:
 
 class GyroEstimator:
     def setup(self, context):
-        pass
+        """Nothing to configure: the estimate is the gyro rate."""
 
     def update(self, t, meas):
         return Estimate(q=np.array([1.0, 0, 0, 0]), omega=meas.gyro.value)

@@ -34,7 +34,7 @@ class FixedEstimator:
     """Reports the gyro rate as the estimate (attitude identity)."""
 
     def setup(self, context):
-        pass
+        """Nothing to configure: the estimate is the gyro rate."""
 
     def update(self, t, m):
         return Estimate(q=np.array([1.0, 0, 0, 0]), omega=m.gyro.value)
