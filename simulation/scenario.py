@@ -49,16 +49,22 @@ class OrbitSpec:
     tle: tuple[str, str] | None = None
     elements: dict | None = None
 
+    def __post_init__(self):
+        from environment.orbit import StatePropagator
+
+        cls = _propagator_class(self.propagator)
+        if self.elements is not None and not issubclass(cls, StatePropagator):
+            # SGP/SGP4 start from NORAD mean elements
+            raise ScenarioError(f"orbit.propagator: {self.propagator!r} needs a TLE, not [orbit.elements]")
+
     def build(self, epoch: Epoch):
         """The propagator object and the offset (s) from its epoch to ``epoch``."""
-        from environment.orbit import TLE, StatePropagator
+        from environment.orbit import TLE
 
         cls = _propagator_class(self.propagator)
         if self.tle is not None:
             prop = cls.from_tle(TLE.from_lines(*self.tle))
         else:
-            if not issubclass(cls, StatePropagator):  # SGP/SGP4 start from NORAD mean elements
-                raise ScenarioError(f"orbit.propagator: {self.propagator!r} needs a TLE, not elements")
             el = self.elements
             prop = cls.from_elements(el["a"], el["e"], el["i"], el["raan"], el["argp"], nu=el["nu"],
                                      epoch=epoch)
@@ -324,7 +330,7 @@ def _orbit(t: Table) -> OrbitSpec:
             raise t.error("tle", str(exc)) from None
         prop = t.string("propagator", default="sgp4")
         t.finish()
-        return OrbitSpec(prop, tle=(tle[0], tle[1]))
+        return _orbit_spec(t, prop, tle=(tle[0], tle[1]))
     has_a, has_h = any(k.startswith("semi_major_axis") for k in el.data), any(
         k.startswith("altitude") for k in el.data)
     if has_a == has_h:
@@ -352,16 +358,16 @@ def _orbit(t: Table) -> OrbitSpec:
     }
     el.finish()
     prop = t.string("propagator", default="kepler")
-    from environment.orbit import StatePropagator, get_propagator
-
-    try:
-        cls = get_propagator(prop)
-    except ValueError as exc:
-        raise t.error("propagator", str(exc)) from None
-    if not issubclass(cls, StatePropagator):  # SGP/SGP4 start from NORAD mean elements
-        raise t.error("propagator", f"{prop!r} needs a TLE, not [orbit.elements]")
     t.finish()
-    return OrbitSpec(prop, elements=elements)
+    return _orbit_spec(t, prop, elements=elements)
+
+
+def _orbit_spec(t: Table, prop: str, **orbit) -> OrbitSpec:
+    """The OrbitSpec, its propagator checked when the file is read (error naming the file)."""
+    try:
+        return OrbitSpec(prop, **orbit)
+    except ScenarioError as exc:
+        raise t.error("propagator", str(exc).partition(": ")[2]) from None
 
 
 def _environment(t: Table) -> tuple[EnvironmentConfig, tuple, float]:
